@@ -1,0 +1,77 @@
+//! The headless bevy runner: one ECS app whose single system steps the simulation once per
+//! `update`, so the step is fixed and deterministic (no wall clock, no window, no renderer).
+//! bevy is built without `multi_threaded`, so the schedule runs on the single-threaded executor.
+
+use bevy::app::{App, Update};
+use bevy::ecs::prelude::*;
+
+use crate::error::SimError;
+use crate::output::TimeSeriesWriter;
+use crate::sim::Simulation;
+
+#[derive(Resource)]
+struct Running {
+    sim: Simulation,
+    log: Option<TimeSeriesWriter>,
+    error: Option<SimError>,
+}
+
+/// The one system: a thin wrapper over [`Simulation::step`] and the logger.
+fn step_system(mut run: ResMut<Running>) {
+    let run = &mut *run;
+    if run.error.is_some() || run.sim.finished() {
+        return;
+    }
+    run.sim.step();
+    if let Some(log) = &mut run.log
+        && let Err(e) = log.maybe_write(&run.sim)
+    {
+        run.error = Some(e);
+    }
+}
+
+/// Runs `sim` to its end in a headless bevy app, writing the time series if given and calling
+/// `progress(steps_done)` every `progress_every` steps.
+pub fn run_headless(
+    sim: Simulation,
+    mut log: Option<TimeSeriesWriter>,
+    progress_every: u64,
+    mut progress: impl FnMut(u64),
+) -> Result<Simulation, SimError> {
+    if let Some(log) = &mut log {
+        log.maybe_write(&sim)?;
+    }
+    let mut app = App::new();
+    app.add_systems(Update, step_system);
+    app.insert_resource(Running {
+        sim,
+        log,
+        error: None,
+    });
+    let every = progress_every.max(1);
+    loop {
+        app.update();
+        let run = app.world().resource::<Running>();
+        if run.error.is_some() || run.sim.finished() {
+            break;
+        }
+        if run.sim.steps.is_multiple_of(every) {
+            progress(run.sim.steps);
+        }
+    }
+    let run = app
+        .world_mut()
+        .remove_resource::<Running>()
+        .ok_or_else(|| SimError::Override {
+            assignment: String::new(),
+            reason: "internal: runner state lost".into(),
+        })?;
+    if let Some(e) = run.error {
+        return Err(e);
+    }
+    if let Some(log) = run.log {
+        log.finish()?;
+    }
+    progress(run.sim.steps);
+    Ok(run.sim)
+}

@@ -1,0 +1,167 @@
+//! Controllers the runner calls every control period. Each turns an [`Observation`] into a
+//! torque and flux-current command per motor. The paper's EMS controllers join here later.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+fn default_kp() -> f64 {
+    200.0
+}
+fn default_ki() -> f64 {
+    100.0
+}
+
+/// Controller choice in a scenario (`[controller] kind = ...`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControllerConfig {
+    /// Zero torque on every motor.
+    Coast,
+    /// PI control of the body speed v_x; the total wheel torque is split equally between the
+    /// driven wheels (k_i = 1/N), zero flux current.
+    SpeedPi {
+        /// Proportional gain, wheel torque per speed error, N m/(m/s) (default 200).
+        #[serde(default = "default_kp")]
+        kp_nm_per_mps: f64,
+        /// Integral gain, N m/m (default 100).
+        #[serde(default = "default_ki")]
+        ki_nm_per_m: f64,
+    },
+}
+
+impl ControllerConfig {
+    /// Checks the gains.
+    pub fn validate(&self, file: &Path) -> Result<(), SimError> {
+        if let Self::SpeedPi {
+            kp_nm_per_mps,
+            ki_nm_per_m,
+        } = *self
+        {
+            for (field, v) in [
+                ("controller.kp_nm_per_mps", kp_nm_per_mps),
+                ("controller.ki_nm_per_m", ki_nm_per_m),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(SimError::invalid(file, field, v, "must be a finite number >= 0"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a controller may measure at the start of a control period.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    /// Time, s.
+    pub t_s: f64,
+    /// Control period, s.
+    pub dt_s: f64,
+    /// Reference speed, m/s.
+    pub v_ref_mps: f64,
+    /// Body speed v_x, m/s.
+    pub vx_mps: f64,
+    /// Motor speeds ω_m,i, rad/s, for the driven wheels in order.
+    pub omega_m_radps: &'a [f64],
+    /// Gear ratios G_i of the driven wheels.
+    pub gear_ratio: &'a [f64],
+}
+
+/// One motor's command.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MotorCommand {
+    /// Motor torque T_m,i, N m.
+    pub torque_nm: f64,
+    /// Flux-current command I_od,i, A.
+    pub i_od_a: f64,
+    /// Torque distribution ratio k_i (share of the total wheel-side torque T_a).
+    pub k: f64,
+}
+
+/// A running controller with its state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Controller {
+    /// See [`ControllerConfig::Coast`].
+    Coast,
+    /// See [`ControllerConfig::SpeedPi`].
+    SpeedPi {
+        /// Proportional gain.
+        kp: f64,
+        /// Integral gain.
+        ki: f64,
+        /// ∫ speed error dt, m.
+        integral_m: f64,
+    },
+}
+
+impl Controller {
+    /// A fresh controller.
+    pub fn new(config: &ControllerConfig) -> Self {
+        match *config {
+            ControllerConfig::Coast => Self::Coast,
+            ControllerConfig::SpeedPi {
+                kp_nm_per_mps,
+                ki_nm_per_m,
+            } => Self::SpeedPi {
+                kp: kp_nm_per_mps,
+                ki: ki_nm_per_m,
+                integral_m: 0.0,
+            },
+        }
+    }
+
+    /// Computes the commands for one control period.
+    pub fn command(&mut self, obs: &Observation, out: &mut [MotorCommand]) {
+        let n = out.len().max(1) as f64;
+        match self {
+            Self::Coast => out.fill(MotorCommand {
+                k: 1.0 / n,
+                ..MotorCommand::default()
+            }),
+            Self::SpeedPi { kp, ki, integral_m } => {
+                let error = obs.v_ref_mps - obs.vx_mps;
+                *integral_m += error * obs.dt_s;
+                let total_wheel_torque = *kp * error + *ki * *integral_m;
+                for (cmd, g) in out.iter_mut().zip(obs.gear_ratio) {
+                    *cmd = MotorCommand {
+                        torque_nm: total_wheel_torque / n / g,
+                        i_od_a: 0.0,
+                        k: 1.0 / n,
+                    };
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_pi_splits_wheel_torque_equally() {
+        let mut c = Controller::new(&ControllerConfig::SpeedPi {
+            kp_nm_per_mps: 100.0,
+            ki_nm_per_m: 0.0,
+        });
+        let obs = Observation {
+            t_s: 0.0,
+            dt_s: 0.001,
+            v_ref_mps: 2.0,
+            vx_mps: 1.0,
+            omega_m_radps: &[0.0; 3],
+            gear_ratio: &[1.0, 1.0, 5.0],
+        };
+        let mut out = [MotorCommand::default(); 3];
+        c.command(&obs, &mut out);
+        // 100 N m at the wheels in total, a third each; the geared motor supplies 1/G of it.
+        let wheel: Vec<f64> = out.iter().zip(obs.gear_ratio).map(|(c, g)| c.torque_nm * g).collect();
+        for w in wheel {
+            assert!((w - 100.0 / 3.0).abs() < 1e-12);
+        }
+        assert!((out.iter().map(|c| c.k).sum::<f64>() - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,505 @@
+//! The rapier3d-f64 scene of one vehicle: a multibody (reduced-coordinate) tree rooted at the
+//! chassis, so joints cannot drift, over a fixed ground collider. Tyre forces, motor torques and
+//! drag are applied as external forces every step; wheels have no rapier contacts.
+
+use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
+use evsim_vehicle::{JointKind, VehicleModel};
+use nalgebra::{Isometry3, Matrix3, Vector3};
+use rapier3d_f64::parry::query::Ray;
+use rapier3d_f64::prelude::*;
+
+/// nalgebra → glam vector.
+pub fn to_glam(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn pose_of(iso: &Isometry3<f64>) -> Pose {
+    let q = iso.rotation.quaternion();
+    Pose::from_parts(
+        to_glam(&iso.translation.vector),
+        Rotation::from_xyzw(q.i, q.j, q.k, q.w),
+    )
+}
+
+fn matrix_of(m: &Matrix3<f64>) -> Matrix {
+    Matrix::from_cols(
+        Vector::new(m[(0, 0)], m[(1, 0)], m[(2, 0)]),
+        Vector::new(m[(0, 1)], m[(1, 1)], m[(2, 1)]),
+        Vector::new(m[(0, 2)], m[(1, 2)], m[(2, 2)]),
+    )
+}
+
+/// Rotation taking the x axis onto `axis` (rapier's revolute joints turn about their frame's x).
+fn align_x(axis: Vector) -> Rotation {
+    Rotation::from_rotation_arc(Vector::X, axis.normalize())
+}
+
+/// Physics settings that are not vehicle properties.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSettings {
+    /// Physics sub-steps per control period (default 1).
+    #[serde(default = "one")]
+    pub substeps: u32,
+    /// Stiffness of the position servo that holds a steering joint at its command, N m/rad
+    /// (default 2e4).
+    #[serde(default = "steer_stiffness")]
+    pub steer_stiffness_nm_per_rad: f64,
+    /// Damping of that servo, N m s/rad (default 400).
+    #[serde(default = "steer_damping")]
+    pub steer_damping_nms_per_rad: f64,
+}
+
+fn one() -> u32 {
+    1
+}
+fn steer_stiffness() -> f64 {
+    2.0e4
+}
+fn steer_damping() -> f64 {
+    400.0
+}
+
+impl Default for PhysicsSettings {
+    fn default() -> Self {
+        Self {
+            substeps: one(),
+            steer_stiffness_nm_per_rad: steer_stiffness(),
+            steer_damping_nms_per_rad: steer_damping(),
+        }
+    }
+}
+
+/// What the tyre of one wheel sees and produces in a step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WheelContact {
+    /// Penetration of the undeformed wheel circle into the ground, m (0 when airborne).
+    pub penetration_m: f64,
+    /// Vertical (radial) force Z_i, N.
+    pub fz_n: f64,
+    /// Longitudinal and lateral forces and slips.
+    pub forces: TyreForces,
+    /// Contact point x in the world (distance along the road), m.
+    pub contact_x_ws_m: f64,
+    /// Road friction used.
+    pub mu: f64,
+}
+
+/// Per-step measurement of one wheel.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WheelState {
+    /// Spin rate relative to its carrier (knuckle or chassis), rad/s; positive rolls forward.
+    pub omega_w_radps: f64,
+    /// Wheel-centre speed along the wheel heading, m/s.
+    pub centre_vx_mps: f64,
+}
+
+/// The scene.
+pub struct VehicleWorld {
+    world: PhysicsWorld,
+    bodies: Vec<RigidBodyHandle>,
+    ground: ColliderHandle,
+    tyres: Vec<TransientSlip>,
+    /// Control period, s.
+    dt_s: f64,
+    settings: PhysicsSettings,
+}
+
+/// Kinematic quantities shared by the force computation and the measurement.
+struct WheelFrame {
+    centre: Vector,
+    axle: Vector,
+    omega_w: f64,
+    centre_vel: Vector,
+}
+
+impl VehicleWorld {
+    /// Builds the scene with the chassis at rest in its static equilibrium pose (tyre deflections
+    /// from statics), moving forward at `initial_speed_mps` with rolling wheels.
+    pub fn new(
+        model: &VehicleModel,
+        dt_s: f64,
+        settings: PhysicsSettings,
+        initial_speed_mps: f64,
+    ) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
+        world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
+
+        // Flat road: the top face of a large fixed box lies at z = 0.
+        let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
+        let ground = world.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(1.0e6, 1.0e3, 1.0)
+                .translation(Vector::new(0.0, 0.0, -1.0))
+                .build(),
+            ground_body,
+            &mut world.bodies,
+        );
+
+        let chassis_pose = equilibrium_pose(model);
+        let mut bodies = Vec::with_capacity(model.links.len());
+        for (i, link) in model.links.iter().enumerate() {
+            let mut inertia = link.inertia_ls;
+            if let Some(w) = model.wheels.iter().find(|w| w.link == i) {
+                // The rotor spins with the wheel through the gear: J_w + G² J_m (eq. 5).
+                let a = w.axle_ls.into_inner();
+                inertia += a * a.transpose() * w.reflected_rotor_inertia_kgm2();
+            }
+            let props =
+                MassProperties::with_inertia_matrix(to_glam(&link.com_ls), link.mass_kg, matrix_of(&inertia));
+            let body = RigidBodyBuilder::dynamic()
+                .pose(pose_of(&(chassis_pose * link.pose_cs)))
+                .additional_mass_properties(props)
+                .can_sleep(false)
+                .build();
+            bodies.push(world.bodies.insert(body));
+        }
+        for (i, link) in model.links.iter().enumerate() {
+            let (Some(parent), Some(joint)) = (link.parent, &link.joint) else {
+                continue;
+            };
+            let axis = to_glam(&joint.axis.into_inner());
+            let align = align_x(axis);
+            let mut frame1 = pose_of(&joint.origin);
+            frame1.rotation = frame1.rotation * align;
+            let frame2 = Pose::from_rotation(align);
+            let mask = match joint.kind {
+                JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
+                _ => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            };
+            let mut builder = GenericJointBuilder::new(mask)
+                .local_frame1(frame1)
+                .local_frame2(frame2);
+            if let JointKind::Steer {
+                lower_rad,
+                upper_rad,
+            } = joint.kind
+            {
+                builder = builder
+                    .limits(JointAxis::AngX, [lower_rad, upper_rad])
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .motor_position(
+                        JointAxis::AngX,
+                        0.0,
+                        settings.steer_stiffness_nm_per_rad,
+                        settings.steer_damping_nms_per_rad,
+                    );
+            }
+            world
+                .multibody_joints
+                .insert(bodies[parent], bodies[i], builder.build(), true);
+        }
+
+        let mut out = Self {
+            world,
+            bodies,
+            ground,
+            tyres: vec![TransientSlip::default(); model.wheels.len()],
+            dt_s,
+            settings,
+        };
+        out.set_forward_speed(model, initial_speed_mps);
+        out
+    }
+
+    /// Control period, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Sets every body moving forward at `speed_mps` with the wheels rolling without slip.
+    fn set_forward_speed(&mut self, model: &VehicleModel, speed_mps: f64) {
+        let v = self.world.bodies[self.bodies[0]].rotation() * Vector::X * speed_mps;
+        for (i, h) in self.bodies.iter().enumerate() {
+            let rb = &mut self.world.bodies[*h];
+            rb.set_linvel(v, true);
+            let spin = model.wheels.iter().find(|w| w.link == i).map_or(Vector::ZERO, |w| {
+                rb.rotation() * to_glam(&w.axle_ls.into_inner()) * (speed_mps / w.radius_m)
+            });
+            rb.set_angvel(spin, true);
+        }
+        if let Some(link) = self.world.multibody_joints.rigid_body_link(self.bodies[0]).copied()
+            && let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody)
+        {
+            let ids: Vec<(usize, usize)> = mb
+                .links()
+                .map(|l| (l.assembly_id(), self.bodies.iter().position(|b| *b == l.rigid_body_handle()).unwrap_or(0)))
+                .collect();
+            let mut gv = mb.generalized_velocity_mut();
+            gv.fill(0.0);
+            gv[0] = v.x;
+            gv[1] = v.y;
+            gv[2] = v.z;
+            for (assembly_id, body) in ids {
+                if let Some(w) = model.wheels.iter().find(|w| w.link == body) {
+                    gv[assembly_id] = speed_mps / w.radius_m;
+                }
+            }
+        }
+    }
+
+    fn wheel_frame(&self, model: &VehicleModel, wheel: usize) -> WheelFrame {
+        let w = &model.wheels[wheel];
+        let rb = &self.world.bodies[self.bodies[w.link]];
+        let parent = model.links[w.link].parent.unwrap_or(0);
+        let carrier = &self.world.bodies[self.bodies[parent]];
+        let axle = rb.rotation() * to_glam(&w.axle_ls.into_inner());
+        WheelFrame {
+            centre: rb.translation(),
+            axle,
+            omega_w: (rb.angvel() - carrier.angvel()).dot(axle),
+            centre_vel: rb.linvel(),
+        }
+    }
+
+    /// Measures a wheel.
+    pub fn wheel_state(&self, model: &VehicleModel, wheel: usize) -> WheelState {
+        let f = self.wheel_frame(model, wheel);
+        let heading = f.axle.cross(Vector::Z).normalize_or_zero();
+        WheelState {
+            omega_w_radps: f.omega_w,
+            centre_vx_mps: f.centre_vel.dot(heading),
+        }
+    }
+
+    /// Chassis forward speed (COG velocity along the chassis x axis in the road plane), m/s.
+    pub fn forward_speed_mps(&self, model: &VehicleModel) -> f64 {
+        let chassis = &self.world.bodies[self.bodies[0]];
+        let heading = (chassis.rotation() * Vector::X).with_z(0.0).normalize_or_zero();
+        self.cog_velocity(model).dot(heading)
+    }
+
+    /// Combined COG position in the world, m.
+    pub fn cog_ws(&self, model: &VehicleModel) -> Vector {
+        let mut moment = Vector::ZERO;
+        for (link, h) in model.links.iter().zip(&self.bodies) {
+            moment += self.world.bodies[*h].center_of_mass() * link.mass_kg;
+        }
+        moment / model.total_mass_kg()
+    }
+
+    fn cog_velocity(&self, model: &VehicleModel) -> Vector {
+        let mut momentum = Vector::ZERO;
+        for (link, h) in model.links.iter().zip(&self.bodies) {
+            momentum += self.world.bodies[*h].linvel() * link.mass_kg;
+        }
+        momentum / model.total_mass_kg()
+    }
+
+    /// Chassis pitch angle, rad (positive nose down, rotation about +y).
+    pub fn pitch_rad(&self) -> f64 {
+        let x = self.world.bodies[self.bodies[0]].rotation() * Vector::X;
+        (-x.z).atan2(x.with_z(0.0).length())
+    }
+
+    /// Advances one control period. `wheel_torque_nm[i]` is G_i T_m,i for wheel i (0 if
+    /// undriven) and `mu[i]` the road friction under it. Returns the contacts of the step.
+    pub fn step(
+        &mut self,
+        model: &VehicleModel,
+        wheel_torque_nm: &[f64],
+        mu: &[f64],
+        contacts: &mut [WheelContact],
+    ) {
+        let sub_dt = self.world.integration_parameters.dt;
+        for _ in 0..self.settings.substeps.max(1) {
+            for b in &self.bodies {
+                let rb = &mut self.world.bodies[*b];
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+            for i in 0..model.wheels.len() {
+                contacts[i] = self.apply_wheel(model, i, wheel_torque_nm[i], mu[i], sub_dt);
+            }
+            self.apply_drag(model);
+            self.world.step();
+        }
+    }
+
+    fn apply_wheel(
+        &mut self,
+        model: &VehicleModel,
+        i: usize,
+        wheel_torque_nm: f64,
+        mu: f64,
+        dt: f64,
+    ) -> WheelContact {
+        let w = &model.wheels[i];
+        let f = self.wheel_frame(model, i);
+        // Ray from the wheel centre down in the wheel plane (perpendicular to the axle).
+        let down = (-Vector::Z + f.axle * f.axle.z).normalize_or_zero();
+        let ground = &self.world.colliders[self.ground];
+        let hit = ground.shape().cast_ray_and_get_normal(
+            ground.position(),
+            &Ray::new(f.centre, down),
+            w.radius_m,
+            true,
+        );
+        let mut contact = WheelContact {
+            mu,
+            contact_x_ws_m: f.centre.x,
+            ..WheelContact::default()
+        };
+        let carrier = self.bodies[model.links[w.link].parent.unwrap_or(0)];
+        let wheel_body = self.bodies[w.link];
+        if let Some(hit) = hit {
+            let normal = hit.normal;
+            let penetration = w.radius_m - hit.time_of_impact;
+            let heading = f.axle.cross(normal).normalize_or_zero();
+            let lateral = normal.cross(heading);
+            let fz = radial_force(&w.tyre, penetration, -f.centre_vel.dot(normal));
+            let kin = ContactKinematics {
+                wheel_surface_speed_mps: w.radius_m * f.omega_w,
+                vx_mps: f.centre_vel.dot(heading),
+                vy_mps: f.centre_vel.dot(lateral),
+            };
+            let forces = self.tyres[i].step(&w.tyre, mu, fz, kin, dt);
+            // Applied at the nominal contact point r below the centre: the spin torque is r F_x
+            // as in eq. (2), and the pitch and roll moments act from road level.
+            let point = f.centre + down * w.radius_m;
+            let force = heading * forces.fx_n + lateral * forces.fy_n + normal * fz;
+            self.world.bodies[wheel_body].add_force_at_point(force, point, false);
+            contact.penetration_m = penetration;
+            contact.fz_n = fz;
+            contact.forces = forces;
+            contact.contact_x_ws_m = point.x;
+        } else {
+            // Airborne: the contact patch relaxes.
+            self.tyres[i].step(&w.tyre, mu, 0.0, ContactKinematics {
+                wheel_surface_speed_mps: w.radius_m * f.omega_w,
+                vx_mps: 0.0,
+                vy_mps: 0.0,
+            }, dt);
+        }
+        // Motor torque G T_m on the wheel, its reaction on the carrier (so the body pitches).
+        let torque = f.axle * wheel_torque_nm;
+        self.world.bodies[wheel_body].add_torque(torque, false);
+        self.world.bodies[carrier].add_torque(-torque, false);
+        contact
+    }
+
+    /// Aerodynamic drag of eq. (9), at the combined COG, against the horizontal velocity.
+    fn apply_drag(&mut self, model: &VehicleModel) {
+        let v = self.cog_velocity(model).with_z(0.0);
+        let speed = v.length();
+        if speed <= 0.0 {
+            return;
+        }
+        let drag = -v / speed * model.aero.drag_force_n(speed);
+        let point = self.cog_ws(model);
+        self.world.bodies[self.bodies[0]].add_force_at_point(drag, point, false);
+    }
+
+    /// Worst joint constraint error over all joints: distance between the two joint anchors (m)
+    /// and misalignment of the axes (rad), measured from the rigid-body poses.
+    pub fn joint_error(&self, model: &VehicleModel) -> (f64, f64) {
+        let mut worst = (0.0_f64, 0.0_f64);
+        for (i, link) in model.links.iter().enumerate() {
+            let (Some(parent), Some(joint)) = (link.parent, &link.joint) else {
+                continue;
+            };
+            let p = self.world.bodies[self.bodies[parent]].position();
+            let c = self.world.bodies[self.bodies[i]].position();
+            let expected = *p * pose_of(&joint.origin);
+            let dist = (expected.translation - c.translation).length();
+            let axis = to_glam(&joint.axis.into_inner());
+            let a1 = expected.rotation * axis;
+            let a2 = c.rotation * axis;
+            let mut ang = a1.angle_between(a2);
+            if let JointKind::Fixed = joint.kind {
+                ang = expected.rotation.angle_between(c.rotation);
+            }
+            worst = (worst.0.max(dist), worst.1.max(ang));
+        }
+        worst
+    }
+
+    /// Mechanical energy of the scene: kinetic (translation, rotation, wheel spin with the
+    /// reflected rotors) plus gravitational potential (z = 0 at road level), J.
+    pub fn mechanical_energy_j(&self, model: &VehicleModel) -> f64 {
+        let g = model.gravity_mps2;
+        self.bodies
+            .iter()
+            .map(|h| {
+                let rb = &self.world.bodies[*h];
+                let m = rb.mass();
+                let w = rb.angvel();
+                let iw = world_inertia(rb) * w;
+                0.5 * m * rb.linvel().length_squared() + 0.5 * w.dot(iw) + m * g * rb.center_of_mass().z
+            })
+            .sum()
+    }
+
+    /// Energy stored in the tyres' radial springs, ½ k δ², J.
+    pub fn tyre_spring_energy_j(&self, model: &VehicleModel, contacts: &[WheelContact]) -> f64 {
+        model
+            .wheels
+            .iter()
+            .zip(contacts)
+            .map(|(w, c)| 0.5 * w.tyre.radial_stiffness_n_per_m * c.penetration_m.powi(2))
+            .sum()
+    }
+
+    /// The transient tyre states (contact-patch deflections).
+    pub fn tyre_states(&self) -> &[TransientSlip] {
+        &self.tyres
+    }
+}
+
+fn world_inertia(rb: &RigidBody) -> Matrix {
+    let rot = Matrix::from_quat(*rb.rotation());
+    rot * rb.mass_properties().local_mprops.reconstruct_inertia_matrix() * rot.transpose()
+}
+
+/// Chassis pose with every tyre at its static deflection Z_i / k_i: height, pitch and roll
+/// fitted to the wheel-centre heights (exact for three wheels).
+fn equilibrium_pose(model: &VehicleModel) -> Isometry3<f64> {
+    let loads = model.static_wheel_loads_n();
+    let n = model.wheels.len();
+    let a = nalgebra::DMatrix::from_fn(n, 3, |r, c| match c {
+        0 => 1.0,
+        1 => model.wheels[r].centre_cs.x,
+        _ => model.wheels[r].centre_cs.y,
+    });
+    let b = nalgebra::DVector::from_fn(n, |r, _| {
+        let w = &model.wheels[r];
+        w.radius_m - loads[r] / w.tyre.radial_stiffness_n_per_m - w.centre_cs.z
+    });
+    let sol = (a.transpose() * &a)
+        .try_inverse()
+        .map(|inv| inv * a.transpose() * &b);
+    let (z0, slope_x, slope_y) = match sol {
+        Some(s) => (s[0], s[1], s[2]),
+        None => (b.mean(), 0.0, 0.0),
+    };
+    // z_i = z0 − x_i sin(pitch) + y_i sin(roll) for small angles.
+    let pitch = (-slope_x).asin();
+    let roll = slope_y.asin();
+    Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, z0),
+        nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, 0.0),
+    )
+}
+
+/// Wheel loads after the vehicle has settled at rest on a flat road with friction `mu`:
+/// the mean Z_i over the last quarter of `seconds` of simulation with zero torque, N.
+pub fn settled_wheel_loads_n(model: &VehicleModel, dt_s: f64, seconds: f64, mu: f64) -> Vec<f64> {
+    let n = model.wheels.len();
+    let mut world = VehicleWorld::new(model, dt_s, PhysicsSettings::default(), 0.0);
+    let torque = vec![0.0; n];
+    let mus = vec![mu; n];
+    let mut contacts = vec![WheelContact::default(); n];
+    let steps = (seconds / dt_s).round().max(4.0) as usize;
+    let averaged_from = steps - steps / 4;
+    let mut sum = vec![0.0; n];
+    for k in 0..steps {
+        world.step(model, &torque, &mus, &mut contacts);
+        if k >= averaged_from {
+            for (s, c) in sum.iter_mut().zip(&contacts) {
+                *s += c.fz_n;
+            }
+        }
+    }
+    let count = (steps - averaged_from) as f64;
+    sum.into_iter().map(|s| s / count).collect()
+}

@@ -1,0 +1,453 @@
+//! Relaxation-length (transient) tyre: forces generated from relaxed slips, with combined slip,
+//! low-speed damping and optional rolling resistance.
+//!
+//! Why: with the slip ratio of eq. (6) fed straight into eq. (7), the wheel-spin dynamics near
+//! v = 0 have the time constant J eps / (r^2 D_s Z) (about 5e-5 s for the paper's vehicle), far
+//! below the 1 ms control period. Relaxing the slip through the contact-patch deflection
+//! (Pacejka 2006, single-contact-point transient model) replaces that stiff mode by a tyre
+//! spring of stiffness mu Z f'(0) / sigma, which the simulator can integrate at 1 ms.
+
+use std::f64::consts::PI;
+
+use crate::{MagicFormula, TyreParams, slip_angle, slip_ratio};
+
+/// Speed scale of the smooth sign tanh(v_x / 0.1 m/s) applied to rolling resistance, so that it
+/// vanishes at rest instead of switching discontinuously (76 % of f_r Z at 0.1 m/s).
+const ROLLING_RESISTANCE_SMOOTHING_MPS: f64 = 0.1;
+
+/// Combined normalised slip below which the pure-slip curves are used (avoids 0/0 in the split).
+const TINY_COMBINED_SLIP: f64 = 1e-12;
+
+/// Relaxation-length slip state of one tyre: the contact-patch deflections, m.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TransientSlip {
+    /// Longitudinal deflection u_x, m; its steady state is sigma_x times the eq. (6) slip.
+    pub deflection_x_m: f64,
+    /// Lateral deflection u_y, m; its steady state is sigma_y times tan(slip angle).
+    pub deflection_y_m: f64,
+}
+
+/// Kinematic inputs at the contact point for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactKinematics {
+    /// r omega_w, with the nominal radius r, m/s.
+    pub wheel_surface_speed_mps: f64,
+    /// Contact-point velocity along the wheel heading, in the road plane, m/s.
+    pub vx_mps: f64,
+    /// Contact-point velocity along the wheel lateral axis (left positive), in the road plane,
+    /// m/s.
+    pub vy_mps: f64,
+}
+
+/// Result of one tyre evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TyreForces {
+    /// Force along the wheel heading, N.
+    pub fx_n: f64,
+    /// Force along the wheel lateral axis (ISO: left positive), N.
+    pub fy_n: f64,
+    /// Eq. (6) slip of the current kinematics (the paper's lambda; for logging and the EMS).
+    pub slip_ratio: f64,
+    /// Kinematic slip angle of the current kinematics, rad.
+    pub slip_angle_rad: f64,
+    /// Relaxed slip ratio u_x / sigma_x, clamped to [-1, 1], that generated `fx_n`.
+    pub transient_slip_ratio: f64,
+    /// Relaxed slip angle atan(u_y / sigma_y), rad, that generated `fy_n`.
+    pub transient_slip_angle_rad: f64,
+}
+
+impl TransientSlip {
+    /// Advances the deflections by `dt_s` with backward (implicit) Euler, then returns the forces
+    /// for road friction `mu` and vertical load `fz_n`. `params` must pass
+    /// [`TyreParams::validate`].
+    ///
+    /// - Deflections: du_x/dt = (r omega - v_x) - (max(|r omega|, |v_x|, eps) / sigma_x) u_x and
+    ///   du_y/dt = v_y - (max(|v_x|, eps) / sigma_y) u_y. Their steady states are exactly the
+    ///   eq. (6) slip (u_x / sigma_x) and the kinematic slip angle (atan(u_y / sigma_y)).
+    ///   Backward Euler, u' = (u + dt s) / (1 + dt d / sigma), is unconditionally stable, and
+    ///   dt = +inf gives the steady state. dt <= 0 or NaN leaves the state unchanged.
+    /// - Combined slip: the similarity method (Pacejka 2006, simplified) on stiffness-normalised
+    ///   slips (detailed at `combined_normalized_force`). Reduces exactly to pure slip when the
+    ///   other slip is zero.
+    /// - Low-speed damping: F_x += c_low w (r omega - v_x), F_y -= c_low w v_y, with
+    ///   w = (1 + cos(pi v / v_low)) / 2 for v = max(|v_x|, |r omega|) < v_low, else 0. Without
+    ///   it a wheel at standstill is a lightly damped spring (Pacejka 2006 uses the same device).
+    ///   It is not scaled by load. A caller integrating the wheel explicitly needs
+    ///   dt < 2 J / (r^2 c_low).
+    /// - Rolling resistance: F_x -= f_r Z tanh(v_x / 0.1 m/s).
+    /// - The total is scaled back onto the friction ellipse with semi-axes mu Z peak_x and
+    ///   mu Z peak_y when it lies outside, so |F_x| <= mu Z peak_x, |F_y| <= mu Z peak_y. The
+    ///   combined slip force alone always lies inside, so the cap acts only when the damping or
+    ///   rolling-resistance terms push the total outside.
+    ///
+    /// `fz_n <= 0` (or NaN) means the wheel is off the ground: zero forces, and the deflections
+    /// reset to zero (the unloaded patch springs back). `mu <= 0` gives zero forces.
+    pub fn step(
+        &mut self,
+        params: &TyreParams,
+        mu: f64,
+        fz_n: f64,
+        kin: ContactKinematics,
+        dt_s: f64,
+    ) -> TyreForces {
+        let ContactKinematics {
+            wheel_surface_speed_mps: rw,
+            vx_mps: vx,
+            vy_mps: vy,
+        } = kin;
+        let eps = params.epsilon_mps;
+        let sigma_x = params.relaxation_length_x_m;
+        let sigma_y = params.relaxation_length_y_m;
+        let kinematic_slip_ratio = slip_ratio(rw, vx, eps);
+        let kinematic_slip_angle = slip_angle(vx, vy, eps);
+
+        if fz_n.is_nan() || fz_n <= 0.0 {
+            *self = Self::default();
+            return TyreForces {
+                fx_n: 0.0,
+                fy_n: 0.0,
+                slip_ratio: kinematic_slip_ratio,
+                slip_angle_rad: kinematic_slip_angle,
+                transient_slip_ratio: 0.0,
+                transient_slip_angle_rad: 0.0,
+            };
+        }
+
+        let dt = if dt_s > 0.0 { dt_s } else { 0.0 };
+        let rate_x = rw.abs().max(vx.abs()).max(eps) / sigma_x;
+        let rate_y = vx.abs().max(eps) / sigma_y;
+        self.deflection_x_m = backward_euler_relax(self.deflection_x_m, rw - vx, rate_x, dt);
+        self.deflection_y_m = backward_euler_relax(self.deflection_y_m, vy, rate_y, dt);
+        let transient_slip_ratio = (self.deflection_x_m / sigma_x).clamp(-1.0, 1.0);
+        let tan_transient_slip_angle = self.deflection_y_m / sigma_y;
+
+        // f64::max ignores NaN, so a NaN mu counts as no friction.
+        let mu_z = mu.max(0.0) * fz_n;
+        let (fx_n, fy_n) = if mu_z > 0.0 {
+            let (nx, ny) = combined_normalized_force(
+                &params.longitudinal,
+                &params.lateral,
+                transient_slip_ratio,
+                tan_transient_slip_angle,
+            );
+            let damping_ns_per_m = params.low_speed_damping_ns_per_m
+                * low_speed_weight(rw.abs().max(vx.abs()), params.low_speed_threshold_mps);
+            let rolling_n = params.rolling_resistance_coefficient
+                * fz_n
+                * (vx / ROLLING_RESISTANCE_SMOOTHING_MPS).tanh();
+            cap_to_friction_ellipse(
+                mu_z * nx + damping_ns_per_m * (rw - vx) - rolling_n,
+                mu_z * ny - damping_ns_per_m * vy,
+                mu_z * params.longitudinal.peak_normalized_force(),
+                mu_z * params.lateral.peak_normalized_force(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+
+        TyreForces {
+            fx_n,
+            fy_n,
+            slip_ratio: kinematic_slip_ratio,
+            slip_angle_rad: kinematic_slip_angle,
+            transient_slip_ratio,
+            transient_slip_angle_rad: tan_transient_slip_angle.atan(),
+        }
+    }
+}
+
+/// One backward-Euler step of du/dt = source - rate u: (u + dt source) / (1 + dt rate), and the
+/// steady state source / rate for dt = +inf (rate > 0).
+fn backward_euler_relax(u: f64, source: f64, rate: f64, dt: f64) -> f64 {
+    if dt == f64::INFINITY {
+        source / rate
+    } else {
+        (u + dt * source) / (1.0 + dt * rate)
+    }
+}
+
+/// Fade-in weight of the low-speed damping: (1 + cos(pi v / v_low)) / 2 below v_low, else 0.
+/// Equals 1 at rest and joins 0 with zero slope at v_low.
+fn low_speed_weight(speed_mps: f64, threshold_mps: f64) -> f64 {
+    if speed_mps < threshold_mps {
+        0.5 * (1.0 + (PI * speed_mps / threshold_mps).cos())
+    } else {
+        0.0
+    }
+}
+
+/// Combined-slip forces normalised by mu Z, (F_x, F_y) / (mu Z), from the slip ratio and the
+/// tangent of the slip angle (similarity method, Pacejka 2006, simplified).
+///
+/// Each slip is normalised by its curve's slope/peak, s_x = lambda k_x / p_x and
+/// s_y = tan(alpha) k_y / p_y, so that equal s means equal "fraction of the way to the peak" in
+/// the linear range. With s = hypot(s_x, s_y), each pure curve is evaluated at the slip that
+/// gives s on its own, and the result is split by direction:
+/// F_x = f_x(s p_x / k_x) s_x / s, F_y = -f_y(atan(s p_y / k_y)) s_y / s.
+/// With s_y = 0 this is exactly f_x(lambda) (f odd), with s_x = 0 exactly -f_y(alpha). Since
+/// |f| <= p, the result lies in the ellipse (F_x / p_x)^2 + (F_y / p_y)^2 <= 1, hence its
+/// magnitude never exceeds max(p_x, p_y).
+fn combined_normalized_force(
+    longitudinal: &MagicFormula,
+    lateral: &MagicFormula,
+    slip_ratio: f64,
+    tan_slip_angle: f64,
+) -> (f64, f64) {
+    let (slope_x, peak_x) = (
+        longitudinal.slope_at_zero(),
+        longitudinal.peak_normalized_force(),
+    );
+    let (slope_y, peak_y) = (lateral.slope_at_zero(), lateral.peak_normalized_force());
+    let s_x = slip_ratio * slope_x / peak_x;
+    let s_y = tan_slip_angle * slope_y / peak_y;
+    let s = s_x.hypot(s_y);
+    if s < TINY_COMBINED_SLIP {
+        return (
+            longitudinal.normalized_force(slip_ratio),
+            -lateral.normalized_force(tan_slip_angle.atan()),
+        );
+    }
+    (
+        longitudinal.normalized_force(s * peak_x / slope_x) * s_x / s,
+        -lateral.normalized_force((s * peak_y / slope_y).atan()) * s_y / s,
+    )
+}
+
+/// Scales (fx, fy) radially onto the ellipse with semi-axes (limit_x, limit_y) if it lies
+/// outside; leaves it unchanged otherwise. Limits must be > 0.
+fn cap_to_friction_ellipse(fx_n: f64, fy_n: f64, limit_x_n: f64, limit_y_n: f64) -> (f64, f64) {
+    let q = (fx_n / limit_x_n).hypot(fy_n / limit_y_n);
+    if q > 1.0 {
+        (fx_n / q, fy_n / q)
+    } else {
+        (fx_n, fy_n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MU: f64 = 0.8;
+    const FZ_N: f64 = 3000.0;
+    const DT_S: f64 = 1e-3;
+
+    fn pacejka(s: f64) -> f64 {
+        // As printed: sin(C atan(B s - E (B s - atan(B s)))), B = 10, C = 1.9, E = 0.97.
+        (1.9 * (10.0 * s - 0.97 * (10.0 * s - (10.0 * s).atan())).atan()).sin()
+    }
+
+    fn paper_eq7(s: f64) -> f64 {
+        // As printed: B atan(C s - D (C s - atan(C s))), B = 0.6, C = 20, D = 0.5.
+        0.6 * (20.0 * s - 0.5 * (20.0 * s - (20.0 * s).atan())).atan()
+    }
+
+    fn params() -> TyreParams {
+        TyreParams::new(
+            MagicFormula::Pacejka {
+                b: 10.0,
+                c: 1.9,
+                e: 0.97,
+            },
+            MagicFormula::PaperEq7 {
+                b: 0.6,
+                c: 20.0,
+                d: 0.5,
+            },
+        )
+    }
+
+    fn kin(wheel_surface_speed_mps: f64, vx_mps: f64, vy_mps: f64) -> ContactKinematics {
+        ContactKinematics {
+            wheel_surface_speed_mps,
+            vx_mps,
+            vy_mps,
+        }
+    }
+
+    fn settle(p: &TyreParams, k: ContactKinematics, steps: usize) -> TyreForces {
+        let mut state = TransientSlip::default();
+        let mut forces = state.step(p, MU, FZ_N, k, DT_S);
+        for _ in 1..steps {
+            forces = state.step(p, MU, FZ_N, k, DT_S);
+        }
+        forces
+    }
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn converges_to_eq6_slip_and_pure_force() {
+        let p = params();
+        // Driving: lambda = (10.5 - 10) / 10.5.
+        let f = settle(&p, kin(10.5, 10.0, 0.0), 3000);
+        let lambda = 0.5 / 10.5;
+        assert!(close(f.slip_ratio, lambda, 1e-14));
+        assert!(close(f.transient_slip_ratio, lambda, 1e-10));
+        assert!(close(f.fx_n, MU * FZ_N * pacejka(lambda), 1e-9), "{f:?}");
+        assert_eq!(f.fy_n, 0.0);
+        // Braking: lambda = (8 - 10) / 10.
+        let f = settle(&p, kin(8.0, 10.0, 0.0), 3000);
+        assert!(close(f.transient_slip_ratio, -0.2, 1e-10));
+        assert!(close(f.fx_n, MU * FZ_N * pacejka(-0.2), 1e-9), "{f:?}");
+        // Cornering: alpha = atan(0.5 / 10), force opposes the lateral slip velocity.
+        let f = settle(&p, kin(10.0, 10.0, 0.5), 3000);
+        let alpha = 0.05_f64.atan();
+        assert!(close(f.transient_slip_angle_rad, alpha, 1e-10));
+        assert!(close(f.fy_n, -MU * FZ_N * paper_eq7(alpha), 1e-9), "{f:?}");
+        assert!(f.fy_n < 0.0 && f.fx_n.abs() < 1e-9);
+    }
+
+    #[test]
+    fn transient_builds_up_over_relaxation_length() {
+        // At v = 10 m/s the relaxation time is sigma_x / v = 25 ms: after one 1 ms step the slip
+        // is (backward Euler) dt s / (sigma (1 + dt v / sigma)) = 0.001*0.5/(0.25*1.04).
+        let p = params();
+        let mut state = TransientSlip::default();
+        let f = state.step(&p, MU, FZ_N, kin(10.5, 10.0, 0.0), DT_S);
+        let expected = 0.001 * 0.5 / (0.25 * (1.0 + 0.001 * 10.5 / 0.25));
+        assert!(close(f.transient_slip_ratio, expected, 1e-12));
+        assert!(f.fx_n > 0.0 && f.fx_n < MU * FZ_N * pacejka(0.5 / 10.5));
+    }
+
+    #[test]
+    fn huge_step_equals_steady_state() {
+        let p = params();
+        let k = kin(9.0, 10.0, -0.7);
+        let settled = settle(&p, k, 5000);
+        for dt in [1e9, f64::INFINITY] {
+            let mut state = TransientSlip {
+                deflection_x_m: 0.3,
+                deflection_y_m: -0.2,
+            };
+            let f = state.step(&p, MU, FZ_N, k, dt);
+            assert!(close(f.fx_n, settled.fx_n, 1e-8), "{dt} {f:?} {settled:?}");
+            assert!(close(f.fy_n, settled.fy_n, 1e-8), "{dt} {f:?} {settled:?}");
+            assert!(close(state.deflection_x_m, 0.25 * (-1.0 / 10.0), 1e-8));
+            assert!(close(state.deflection_y_m, 0.35 * (-0.7 / 10.0), 1e-8));
+        }
+    }
+
+    #[test]
+    fn combined_reduces_to_pure_slip() {
+        let p = params();
+        for lambda in [-1.0, -0.3, -0.05, 1e-13, 0.02, 0.15, 0.6] {
+            let (fx, fy) = combined_normalized_force(&p.longitudinal, &p.lateral, lambda, 0.0);
+            assert!(close(fx, pacejka(lambda), 1e-12), "{lambda}");
+            assert_eq!(fy, 0.0);
+        }
+        for alpha in [-1.2_f64, -0.1, 0.01, 0.3, 1.0] {
+            let (fx, fy) = combined_normalized_force(&p.longitudinal, &p.lateral, 0.0, alpha.tan());
+            assert_eq!(fx, 0.0);
+            assert!(close(fy, -paper_eq7(alpha), 1e-12), "{alpha}");
+        }
+    }
+
+    #[test]
+    fn combined_stays_within_friction_limit() {
+        let p = params();
+        let limit = p
+            .longitudinal
+            .peak_normalized_force()
+            .max(p.lateral.peak_normalized_force());
+        for i in -20..=20 {
+            for j in -20..=20 {
+                let lambda = f64::from(i) / 20.0;
+                let alpha = f64::from(j) / 20.0 * 1.5;
+                let (fx, fy) =
+                    combined_normalized_force(&p.longitudinal, &p.lateral, lambda, alpha.tan());
+                assert!(fx.hypot(fy) <= limit * (1.0 + 1e-12), "{lambda} {alpha}");
+                // Force opposes the slip direction componentwise.
+                assert!(fx * lambda >= 0.0 && fy * alpha <= 0.0);
+            }
+        }
+        // Adding lateral slip reduces the longitudinal force.
+        let (pure, _) = combined_normalized_force(&p.longitudinal, &p.lateral, 0.1, 0.0);
+        let (mixed, _) = combined_normalized_force(&p.longitudinal, &p.lateral, 0.1, 0.1);
+        assert!(mixed < pure);
+    }
+
+    #[test]
+    fn low_speed_damping_hand_values_and_cap() {
+        let p = params();
+        // dt = 0 keeps zero deflections, so only the damping acts.
+        // r omega = 0.5, v_low = 1: w = (1 + cos(pi/2)) / 2 = 0.5, F_x = 800 * 0.5 * 0.5.
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(0.5, 0.0, 0.0), 0.0);
+        assert!(close(f.fx_n, 200.0, 1e-12), "{f:?}");
+        // At rest w = 1: F_y = -800 * 0.2.
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(0.0, 0.0, 0.2), 0.0);
+        assert!(close(f.fy_n, -160.0, 1e-12), "{f:?}");
+        // Above v_low: no damping.
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(1.2, 1.0, 0.2), 0.0);
+        assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+        // A huge damping is capped at the friction ellipse.
+        let mut strong = params();
+        strong.low_speed_damping_ns_per_m = 1e7;
+        let f = TransientSlip::default().step(&strong, MU, FZ_N, kin(0.5, 0.0, 0.0), 0.0);
+        assert!(close(f.fx_n, MU * FZ_N, 1e-12), "{f:?}");
+        let f = TransientSlip::default().step(&strong, MU, FZ_N, kin(0.5, 0.0, 0.5), 0.0);
+        let ex = f.fx_n / (MU * FZ_N);
+        let ey = f.fy_n / (MU * FZ_N * strong.lateral.peak_normalized_force());
+        assert!(close(ex.hypot(ey), 1.0, 1e-12), "{f:?}");
+    }
+
+    #[test]
+    fn rolling_resistance_opposes_motion() {
+        let mut p = params();
+        p.rolling_resistance_coefficient = 0.015;
+        // Free rolling at steady state: only rolling resistance, 0.015 * 3000 * tanh(100).
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(10.0, 10.0, 0.0), f64::INFINITY);
+        assert!(close(f.fx_n, -45.0 * 100.0_f64.tanh(), 1e-12), "{f:?}");
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(-10.0, -10.0, 0.0), f64::INFINITY);
+        assert!(f.fx_n > 44.0);
+        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(0.0, 0.0, 0.0), f64::INFINITY);
+        assert_eq!(f.fx_n, 0.0);
+    }
+
+    #[test]
+    fn unloaded_or_frictionless_gives_no_force() {
+        let p = params();
+        let mut state = TransientSlip {
+            deflection_x_m: 0.01,
+            deflection_y_m: -0.02,
+        };
+        for fz in [0.0, -100.0, f64::NAN] {
+            let f = state.step(&p, MU, fz, kin(12.0, 10.0, 1.0), DT_S);
+            assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+            assert_eq!(state, TransientSlip::default());
+            assert!(close(f.slip_ratio, 2.0 / 12.0, 1e-14));
+        }
+        for mu in [0.0, -0.5, f64::NAN] {
+            let f = state.step(&p, mu, FZ_N, kin(12.0, 10.0, 1.0), DT_S);
+            assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+        }
+    }
+
+    /// Wheel of the test vehicle spun up to r omega = 0.5 m/s with the body held at rest.
+    fn spin_down(p: &TyreParams) -> (f64, f64) {
+        let (inertia_kg_m2, radius_m, fz_n, mu) = (0.745, 0.27, 1200.0, 0.8);
+        let mut omega_rad_s = 0.5 / radius_m;
+        let mut state = TransientSlip::default();
+        let mut max_surface_speed_mps: f64 = 0.0;
+        for _ in 0..2000 {
+            let f = state.step(p, mu, fz_n, kin(radius_m * omega_rad_s, 0.0, 0.0), DT_S);
+            omega_rad_s += DT_S * (-radius_m * f.fx_n) / inertia_kg_m2;
+            max_surface_speed_mps = max_surface_speed_mps.max((radius_m * omega_rad_s).abs());
+        }
+        ((radius_m * omega_rad_s).abs(), max_surface_speed_mps)
+    }
+
+    #[test]
+    fn standstill_spin_decays_with_low_speed_damping() {
+        let (final_mps, max_mps) = spin_down(&params());
+        assert!(final_mps.is_finite() && final_mps < 1e-3, "{final_mps}");
+        assert!(max_mps <= 0.5, "{max_mps}");
+        // Without the damping the tyre spring barely decays in 2 s (rate eps / (2 sigma_x)).
+        let mut undamped = params();
+        undamped.low_speed_damping_ns_per_m = 0.0;
+        let (_, max_mps) = spin_down(&undamped);
+        assert!(max_mps > 0.1, "{max_mps}");
+    }
+}

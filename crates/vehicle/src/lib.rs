@@ -1,0 +1,12 @@
+//! Vehicle model: compiled once from a URDF file and a parameter file, then immutable.
+//! Also the engine-free PMSM drive (eqs. 10–11) and battery models.
+
+pub mod battery;
+pub mod error;
+pub mod model;
+pub mod motor;
+pub mod params;
+
+pub use error::{FieldError, VehicleError};
+pub use model::{JointKind, JointModel, LinkModel, VehicleModel, WheelModel, default_params_path};
+pub use params::{AeroParams, VehicleParams, WheelParams, toml_error_message};

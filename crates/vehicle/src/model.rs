@@ -1,0 +1,537 @@
+//! The immutable vehicle model: URDF links and joints plus the parameter file, checked and
+//! compiled once. Frames: the root link's frame is the chassis frame (`_cs`), ISO 8855 axes.
+
+use std::path::{Path, PathBuf};
+
+use evsim_tyre::TyreParams;
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use crate::battery::BatteryParams;
+use crate::error::{FieldError, VehicleError};
+use crate::motor::PmsmParams;
+use crate::params::{AeroParams, VehicleParams};
+
+/// What a joint does in the simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JointKind {
+    /// A wheel's spin joint (free rotation, driven by the motor torque).
+    Spin,
+    /// A steering joint, held at the commanded angle (0 for now) within its limits (rad).
+    Steer {
+        /// Lower limit, rad.
+        lower_rad: f64,
+        /// Upper limit, rad.
+        upper_rad: f64,
+    },
+    /// A rigid connection.
+    Fixed,
+}
+
+/// The joint that connects a link to its parent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointModel {
+    /// URDF joint name.
+    pub name: String,
+    /// Its role.
+    pub kind: JointKind,
+    /// Pose of the child link frame in the parent link frame at zero joint angle.
+    pub origin: Isometry3<f64>,
+    /// Rotation axis in the child link frame (unit).
+    pub axis: Unit<Vector3<f64>>,
+}
+
+/// One rigid link of the vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkModel {
+    /// URDF link name.
+    pub name: String,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the link frame, m.
+    pub com_ls: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, link-frame axes, kg m².
+    pub inertia_ls: Matrix3<f64>,
+    /// Index of the parent link (None for the chassis, which is link 0).
+    pub parent: Option<usize>,
+    /// The joint to the parent (None for the chassis).
+    pub joint: Option<JointModel>,
+    /// Pose of the link frame in the chassis frame with all joints at zero.
+    pub pose_cs: Isometry3<f64>,
+}
+
+/// A driven or undriven wheel, numbered as in the paper (1-based, in parameter-file order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WheelModel {
+    /// Paper number (1 front-left, 2 front-right, 3 rear for the Table A1 vehicle).
+    pub number: usize,
+    /// URDF spin joint name.
+    pub joint: String,
+    /// Index of the wheel link in [`VehicleModel::links`].
+    pub link: usize,
+    /// URDF steering joint name, if any.
+    pub steer_joint: Option<String>,
+    /// Wheel radius r, m (from the wheel link's collision cylinder).
+    pub radius_m: f64,
+    /// Gear ratio G = ω_m/ω_w (eq. 1).
+    pub gear_ratio: f64,
+    /// Motor type name and parameters, if driven.
+    pub motor: Option<(String, PmsmParams)>,
+    /// Tyre type name and parameters.
+    pub tyre_name: String,
+    /// Tyre parameters.
+    pub tyre: TyreParams,
+    /// Wheel inertia about its axle from the URDF, J_w, kg m².
+    pub wheel_inertia_kgm2: f64,
+    /// Wheel centre in the chassis frame at zero joint angles, m.
+    pub centre_cs: Vector3<f64>,
+    /// Spin axis in the wheel link frame (points to the vehicle's left at zero steer).
+    pub axle_ls: Unit<Vector3<f64>>,
+}
+
+impl WheelModel {
+    /// Rotor inertia seen at the wheel: G² J_m (0 when undriven), kg m².
+    pub fn reflected_rotor_inertia_kgm2(&self) -> f64 {
+        self.motor
+            .as_ref()
+            .map_or(0.0, |(_, m)| self.gear_ratio.powi(2) * m.j_m_kgm2)
+    }
+
+    /// Inertia the spinning wheel carries in the simulation: J_w + G² J_m, kg m².
+    pub fn spin_inertia_kgm2(&self) -> f64 {
+        self.wheel_inertia_kgm2 + self.reflected_rotor_inertia_kgm2()
+    }
+
+    /// Equivalent inertia at the motor shaft, J_eq = J_m + G⁻² J_w (eq. 5), kg m².
+    pub fn equivalent_inertia_kgm2(&self) -> f64 {
+        self.spin_inertia_kgm2() / self.gear_ratio.powi(2)
+    }
+}
+
+/// The compiled vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleModel {
+    /// URDF robot name.
+    pub name: String,
+    /// Where the URDF came from.
+    pub urdf_path: PathBuf,
+    /// Where the parameters came from.
+    pub params_path: PathBuf,
+    /// Links; index 0 is the chassis (the URDF root).
+    pub links: Vec<LinkModel>,
+    /// Wheels in paper order.
+    pub wheels: Vec<WheelModel>,
+    /// Aerodynamic drag.
+    pub aero: AeroParams,
+    /// Battery.
+    pub battery: BatteryParams,
+    /// Gravity, m/s².
+    pub gravity_mps2: f64,
+}
+
+/// The parameter file beside a URDF: same path, `.toml` extension.
+pub fn default_params_path(urdf: &Path) -> PathBuf {
+    urdf.with_extension("toml")
+}
+
+impl VehicleModel {
+    /// Loads a URDF and its parameter file (default: beside the URDF, `.toml`).
+    pub fn load(urdf: &Path, params: Option<&Path>) -> Result<Self, VehicleError> {
+        let params_path = params.map_or_else(|| default_params_path(urdf), Path::to_path_buf);
+        let text = std::fs::read_to_string(urdf).map_err(|source| VehicleError::Io {
+            file: urdf.to_path_buf(),
+            source,
+        })?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|e| VehicleError::Parse {
+            file: urdf.to_path_buf(),
+            message: e.to_string().replace('\n', " "),
+        })?;
+        let params = VehicleParams::load(&params_path)?;
+        Self::compile(&robot, urdf, &params, &params_path)
+    }
+
+    /// Compiles a parsed URDF with validated parameters.
+    pub fn compile(
+        robot: &urdf_rs::Robot,
+        urdf_path: &Path,
+        params: &VehicleParams,
+        params_path: &Path,
+    ) -> Result<Self, VehicleError> {
+        let links = compile_links(robot).map_err(|e| e.in_file(urdf_path))?;
+        let mut wheels = Vec::with_capacity(params.wheels.len());
+        for (i, wp) in params.wheels.iter().enumerate() {
+            let at = format!("wheels[{}]", i + 1);
+            let wheel = compile_wheel(robot, &links, i + 1, wp, params, &at)
+                .map_err(|e| e.in_file(params_path))?;
+            wheels.push(wheel);
+        }
+        // Every movable joint must be a wheel's spin or steering joint.
+        for link in &links {
+            if let Some(j) = &link.joint {
+                let used = params
+                    .wheels
+                    .iter()
+                    .any(|w| w.joint == j.name || w.steer_joint.as_deref() == Some(&j.name));
+                if j.kind != JointKind::Fixed && !used {
+                    return Err(FieldError::new(
+                        format!("joint[{}]", j.name),
+                        "movable",
+                        "is neither a wheel's `joint` nor its `steer_joint` in the parameter file",
+                    )
+                    .in_file(params_path));
+                }
+            }
+        }
+        let model = Self {
+            name: robot.name.clone(),
+            urdf_path: urdf_path.to_path_buf(),
+            params_path: params_path.to_path_buf(),
+            links,
+            wheels,
+            aero: params.aero,
+            battery: params.battery.clone(),
+            gravity_mps2: params.gravity_mps2,
+        };
+        if model.static_wheel_loads_n().iter().any(|z| *z < 0.0) {
+            return Err(FieldError::new(
+                "link[chassis].inertial.origin",
+                format!("{:?}", model.cog_cs().as_slice()),
+                "the centre of gravity lies outside the wheels' support polygon",
+            )
+            .in_file(urdf_path));
+        }
+        Ok(model)
+    }
+
+    /// Total mass, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.links.iter().map(|l| l.mass_kg).sum()
+    }
+
+    /// Combined centre of gravity in the chassis frame, m.
+    pub fn cog_cs(&self) -> Vector3<f64> {
+        let moment: Vector3<f64> = self
+            .links
+            .iter()
+            .map(|l| (l.pose_cs * nalgebra::Point3::from(l.com_ls)).coords * l.mass_kg)
+            .sum();
+        moment / self.total_mass_kg()
+    }
+
+    /// Height of the chassis frame above flat ground with undeflected tyres (the mean wheel
+    /// radius plus the mean wheel-centre height in the chassis frame, negated), m.
+    pub fn ride_height_m(&self) -> f64 {
+        let n = self.wheels.len() as f64;
+        self.wheels
+            .iter()
+            .map(|w| w.radius_m - w.centre_cs.z)
+            .sum::<f64>()
+            / n
+    }
+
+    /// COG height above flat ground with undeflected tyres, m (h_g of Table A1).
+    pub fn cog_height_m(&self) -> f64 {
+        self.ride_height_m() + self.cog_cs().z
+    }
+
+    /// Static wheel loads Z_i from statics, N: force and moment balance about x and y with the
+    /// wheels' ground points under their centres. For three wheels this is exact; with more it is
+    /// the minimum-norm solution (equal tyre stiffness).
+    pub fn static_wheel_loads_n(&self) -> Vec<f64> {
+        let weight = self.total_mass_kg() * self.gravity_mps2;
+        let cog = self.cog_cs();
+        let a = nalgebra::DMatrix::from_fn(3, self.wheels.len(), |r, c| match r {
+            0 => 1.0,
+            1 => self.wheels[c].centre_cs.x,
+            _ => self.wheels[c].centre_cs.y,
+        });
+        let b = nalgebra::DVector::from_vec(vec![weight, weight * cog.x, weight * cog.y]);
+        // Minimum-norm solution z = Aᵀ(AAᵀ)⁻¹b; with collinear wheels (a single-track layout)
+        // only the force and pitch-moment rows are independent.
+        for rows in [3, 2, 1] {
+            let a = a.rows(0, rows);
+            if let Some(inv) = (a * a.transpose()).try_inverse() {
+                return (a.transpose() * inv * b.rows(0, rows)).iter().copied().collect();
+            }
+        }
+        vec![weight / self.wheels.len() as f64; self.wheels.len()]
+    }
+
+    /// Index of the link of a URDF joint's child, if the joint exists.
+    pub fn link_of_joint(&self, joint: &str) -> Option<usize> {
+        self.links
+            .iter()
+            .position(|l| l.joint.as_ref().is_some_and(|j| j.name == joint))
+    }
+
+    /// A copy with a payload (driver, cargo) of `payload_kg` added as a point mass at the
+    /// current centre of gravity, so the COG stays where Table A1 puts it.
+    pub fn with_payload(&self, payload_kg: f64) -> Result<Self, FieldError> {
+        crate::error::check_non_negative("payload_kg", payload_kg)?;
+        let mut out = self.clone();
+        let cog = self.cog_cs();
+        let chassis = &mut out.links[0];
+        let com_cs = chassis.pose_cs * nalgebra::Point3::from(chassis.com_ls);
+        let m0 = chassis.mass_kg;
+        let m = m0 + payload_kg;
+        let new_com_cs = (com_cs.coords * m0 + cog * payload_kg) / m;
+        // Parallel-axis theorem: move both masses' inertia to the new centre.
+        let shift = |d: Vector3<f64>, mass: f64| {
+            mass * (Matrix3::identity() * d.norm_squared() - d * d.transpose())
+        };
+        let rot = chassis.pose_cs.rotation.to_rotation_matrix();
+        let inertia_cs = rot * chassis.inertia_ls * rot.transpose()
+            + shift(com_cs.coords - new_com_cs, m0)
+            + shift(cog - new_com_cs, payload_kg);
+        chassis.inertia_ls = rot.transpose() * inertia_cs * rot;
+        chassis.com_ls = chassis.pose_cs.inverse_transform_point(&new_com_cs.into()).coords;
+        chassis.mass_kg = m;
+        Ok(out)
+    }
+}
+
+fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = pose.xyz.0;
+    let [roll, pitch, yaw] = pose.rpy.0;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+    )
+}
+
+fn compile_links(robot: &urdf_rs::Robot) -> Result<Vec<LinkModel>, FieldError> {
+    if robot.links.is_empty() {
+        return Err(FieldError::new("robot.link", "none", "the URDF has no links"));
+    }
+    // The root is the one link that is no joint's child.
+    let roots: Vec<&urdf_rs::Link> = robot
+        .links
+        .iter()
+        .filter(|l| !robot.joints.iter().any(|j| j.child.link == l.name))
+        .collect();
+    let root = match roots.as_slice() {
+        [root] => *root,
+        _ => {
+            let names: Vec<&str> = roots.iter().map(|l| l.name.as_str()).collect();
+            return Err(FieldError::new(
+                "robot.link",
+                format!("{names:?}"),
+                "exactly one root link (the chassis) is required",
+            ));
+        }
+    };
+    let mut links = vec![link_model(root, None, None, Isometry3::identity())?];
+    // Breadth-first over the joint tree.
+    let mut next = 0;
+    while next < links.len() {
+        let parent_name = links[next].name.clone();
+        let parent_pose = links[next].pose_cs;
+        for joint in robot.joints.iter().filter(|j| j.parent.link == parent_name) {
+            let child = robot
+                .links
+                .iter()
+                .find(|l| l.name == joint.child.link)
+                .ok_or_else(|| {
+                    FieldError::new(
+                        format!("joint[{}].child", joint.name),
+                        format!("\"{}\"", joint.child.link),
+                        "no such link",
+                    )
+                })?;
+            if links.iter().any(|l| l.name == child.name) {
+                return Err(FieldError::new(
+                    format!("joint[{}].child", joint.name),
+                    format!("\"{}\"", child.name),
+                    "link has two parents",
+                ));
+            }
+            let jm = joint_model(joint)?;
+            let pose = parent_pose * jm.origin;
+            links.push(link_model(child, Some(next), Some(jm), pose)?);
+        }
+        next += 1;
+    }
+    if links.len() != robot.links.len() {
+        let orphan = robot
+            .links
+            .iter()
+            .find(|l| !links.iter().any(|m| m.name == l.name))
+            .map_or(String::new(), |l| l.name.clone());
+        return Err(FieldError::new(
+            format!("link[{orphan}]"),
+            "unconnected",
+            "is not reachable from the root link",
+        ));
+    }
+    Ok(links)
+}
+
+fn joint_model(joint: &urdf_rs::Joint) -> Result<JointModel, FieldError> {
+    let at = format!("joint[{}]", joint.name);
+    let kind = match joint.joint_type {
+        urdf_rs::JointType::Continuous => JointKind::Spin,
+        urdf_rs::JointType::Revolute => JointKind::Steer {
+            lower_rad: joint.limit.lower,
+            upper_rad: joint.limit.upper,
+        },
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        ref other => {
+            return Err(FieldError::new(
+                format!("{at}.type"),
+                format!("{other:?}"),
+                "only continuous, revolute and fixed joints are supported",
+            ));
+        }
+    };
+    let axis = Vector3::from(joint.axis.xyz.0);
+    let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| {
+        FieldError::new(format!("{at}.axis.xyz"), format!("{:?}", joint.axis.xyz.0), "zero axis")
+    })?;
+    Ok(JointModel {
+        name: joint.name.clone(),
+        kind,
+        origin: isometry(&joint.origin),
+        axis,
+    })
+}
+
+fn link_model(
+    link: &urdf_rs::Link,
+    parent: Option<usize>,
+    joint: Option<JointModel>,
+    pose_cs: Isometry3<f64>,
+) -> Result<LinkModel, FieldError> {
+    let at = format!("link[{}].inertial", link.name);
+    let mass = link.inertial.mass.value;
+    crate::error::check_positive(&format!("{at}.mass"), mass)?;
+    let i = &link.inertial.inertia;
+    let inertia_frame = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let origin = isometry(&link.inertial.origin);
+    let rot = origin.rotation.to_rotation_matrix();
+    let inertia_ls = rot * inertia_frame * rot.transpose();
+    let eig = inertia_ls.symmetric_eigenvalues();
+    let (min, max) = (eig.min(), eig.max());
+    // Positive definite and the triangle inequality of principal moments.
+    let sum: f64 = eig.iter().sum();
+    if !(min > 0.0 && eig.iter().all(|e| *e <= 0.5 * sum * (1.0 + 1e-9))) {
+        return Err(FieldError::new(
+            format!("{at}.inertia"),
+            format!("principal moments {:.4?}", eig.as_slice()),
+            format!("not a physical inertia (need > 0 and each <= sum of the other two; max {max})"),
+        ));
+    }
+    Ok(LinkModel {
+        name: link.name.clone(),
+        mass_kg: mass,
+        com_ls: origin.translation.vector,
+        inertia_ls,
+        parent,
+        joint,
+        pose_cs,
+    })
+}
+
+fn compile_wheel(
+    robot: &urdf_rs::Robot,
+    links: &[LinkModel],
+    number: usize,
+    wp: &crate::params::WheelParams,
+    params: &VehicleParams,
+    at: &str,
+) -> Result<WheelModel, FieldError> {
+    let link_index = links
+        .iter()
+        .position(|l| l.joint.as_ref().is_some_and(|j| j.name == wp.joint))
+        .ok_or_else(|| {
+            FieldError::new(
+                format!("{at}.joint"),
+                format!("\"{}\"", wp.joint),
+                format!("no such joint in the URDF; joints: {}", joint_names(robot)),
+            )
+        })?;
+    let link = &links[link_index];
+    let joint = link.joint.as_ref().ok_or_else(|| {
+        FieldError::new(format!("{at}.joint"), &wp.joint, "is the root link")
+    })?;
+    if joint.kind == JointKind::Fixed {
+        return Err(FieldError::new(
+            format!("{at}.joint"),
+            format!("\"{}\"", wp.joint),
+            "is a fixed joint; a wheel needs a continuous or revolute joint",
+        ));
+    }
+    let axle_cs = link.pose_cs.rotation * joint.axis.into_inner();
+    if axle_cs.y < 0.99 {
+        return Err(FieldError::new(
+            format!("{at}.joint"),
+            format!("\"{}\" axis in chassis frame {:?}", wp.joint, axle_cs.as_slice()),
+            "a wheel's spin axis must point to the vehicle's left (+y) at zero steer",
+        ));
+    }
+    if let Some(steer) = &wp.steer_joint {
+        let parent_joint = link
+            .parent
+            .and_then(|p| links[p].joint.as_ref())
+            .filter(|j| &j.name == steer);
+        match parent_joint {
+            Some(j) if matches!(j.kind, JointKind::Steer { .. }) => {}
+            _ => {
+                return Err(FieldError::new(
+                    format!("{at}.steer_joint"),
+                    format!("\"{steer}\""),
+                    "must be the revolute joint directly above the wheel's spin joint",
+                ));
+            }
+        }
+    }
+    let urdf_link = robot.links.iter().find(|l| l.name == link.name);
+    let (radius_m, _) = urdf_link
+        .and_then(|l| {
+            l.collision.iter().find_map(|c| match c.geometry {
+                urdf_rs::Geometry::Cylinder { radius, length } => Some((radius, length)),
+                _ => None,
+            })
+        })
+        .ok_or_else(|| {
+            FieldError::new(
+                format!("link[{}].collision", link.name),
+                "missing",
+                "a wheel link needs a <collision><geometry><cylinder radius=...>: the wheel radius comes from it",
+            )
+        })?;
+    crate::error::check_positive(&format!("link[{}].collision.cylinder.radius", link.name), radius_m)?;
+    let off_axis = link.com_ls - joint.axis.into_inner() * joint.axis.dot(&link.com_ls);
+    if off_axis.norm() > 1e-6 {
+        return Err(FieldError::new(
+            format!("link[{}].inertial.origin", link.name),
+            format!("{:?}", link.com_ls.as_slice()),
+            "a wheel's centre of mass must lie on its spin axis",
+        ));
+    }
+    let motor = wp
+        .motor
+        .as_ref()
+        .map(|name| (name.clone(), params.motors[name].clone()));
+    Ok(WheelModel {
+        number,
+        joint: wp.joint.clone(),
+        link: link_index,
+        steer_joint: wp.steer_joint.clone(),
+        radius_m,
+        gear_ratio: wp.gear_ratio,
+        motor,
+        tyre_name: wp.tyre.clone(),
+        tyre: params.tyres[&wp.tyre].clone(),
+        wheel_inertia_kgm2: joint.axis.dot(&(link.inertia_ls * joint.axis.into_inner())),
+        centre_cs: link.pose_cs.translation.vector,
+        axle_ls: joint.axis,
+    })
+}
+
+fn joint_names(robot: &urdf_rs::Robot) -> String {
+    robot
+        .joints
+        .iter()
+        .map(|j| j.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}

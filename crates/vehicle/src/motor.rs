@@ -1,0 +1,642 @@
+//! PMSM drive with iron loss: Morimoto's equivalent circuit, eqs. (10a)–(11c).
+//!
+//! `omega_m_radps` is the mechanical shaft speed and `omega_e_radps = p_n ω_m` (10e). Positive
+//! torque at positive speed is motoring; `p_m_w < 0` is regeneration. The d-q currents use the
+//! scaling of the paper, in which `T_m = p_n Ψ_eq I_oq` (10c) with `Ψ_a = √3 Ψ_e`.
+
+use crate::error::{FieldError, check_positive};
+
+/// Smallest equivalent flux Ψ_eq allowed, as a fraction of Ψ_a (see [`operating_point`]).
+const MIN_PSI_EQ_FRACTION: f64 = 0.05;
+/// Bisection steps of [`limited_operating_point`]: resolves the command to 2⁻⁴⁰ ≈ 1e-12.
+const LIMIT_BISECTION_STEPS: usize = 40;
+/// Cells of the coarse scan of [`loss_minimising_flux_current`] before golden-section refinement.
+const LOSS_SCAN_CELLS: usize = 128;
+/// Golden-section steps: shrink the two-cell bracket by 0.618⁶⁰ ≈ 3e-13.
+const GOLDEN_STEPS: usize = 60;
+
+/// PMSM parameters, named as in Table II / Table A1.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PmsmParams {
+    /// Armature winding resistance R_a in Ω.
+    pub r_a_ohm: f64,
+    /// Iron-loss resistance R_c in Ω.
+    pub r_c_ohm: f64,
+    /// d-axis self-inductance L_d in H.
+    pub l_d_h: f64,
+    /// q-axis self-inductance L_q in H.
+    pub l_q_h: f64,
+    /// Magnet flux linkage Ψ_a = √3 Ψ_e in Wb.
+    pub psi_a_wb: f64,
+    /// Number of pole pairs p_n.
+    pub pole_pairs: u32,
+    /// Rotor inertia J_m in kg·m².
+    pub j_m_kgm2: f64,
+    /// Cap on |T_m| in N·m; `None` = unlimited (the paper gives none).
+    #[serde(default)]
+    pub torque_limit_nm: Option<f64>,
+    /// Cap on the armature current magnitude √(I_d² + I_q²) in A; `None` = unlimited.
+    #[serde(default)]
+    pub current_limit_a: Option<f64>,
+}
+
+impl PmsmParams {
+    /// Checks R_a, R_c, L_d, L_q, Ψ_a, J_m > 0, p_n ≥ 1, and the limits > 0 when given.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        check_positive("r_a_ohm", self.r_a_ohm)?;
+        check_positive("r_c_ohm", self.r_c_ohm)?;
+        check_positive("l_d_h", self.l_d_h)?;
+        check_positive("l_q_h", self.l_q_h)?;
+        check_positive("psi_a_wb", self.psi_a_wb)?;
+        check_positive("j_m_kgm2", self.j_m_kgm2)?;
+        if self.pole_pairs == 0 {
+            return Err(FieldError::new(
+                "pole_pairs",
+                self.pole_pairs,
+                "must be >= 1",
+            ));
+        }
+        if let Some(t) = self.torque_limit_nm {
+            check_positive("torque_limit_nm", t)?;
+        }
+        if let Some(i) = self.current_limit_a {
+            check_positive("current_limit_a", i)?;
+        }
+        Ok(())
+    }
+
+    /// Saliency ρ = L_q / L_d (Table II).
+    pub fn saliency(&self) -> f64 {
+        self.l_q_h / self.l_d_h
+    }
+
+    /// p_n as a float.
+    fn pn(&self) -> f64 {
+        f64::from(self.pole_pairs)
+    }
+
+    /// (1 − ρ) L_d = L_d − L_q in H, the slope of Ψ_eq in I_od (10d).
+    fn reluctance_h(&self) -> f64 {
+        self.l_d_h - self.l_q_h
+    }
+
+    /// Equivalent flux Ψ_eq = Ψ_a + (1 − ρ) L_d I_od in Wb (10d).
+    fn psi_eq_wb(&self, i_od_a: f64) -> f64 {
+        self.psi_a_wb + self.reluctance_h() * i_od_a
+    }
+
+    /// Range of I_od in A for which Ψ_eq ≥ 0.05 Ψ_a (one side is unbounded).
+    fn flux_current_range_a(&self) -> (f64, f64) {
+        let k = self.reluctance_h();
+        let edge = -(1.0 - MIN_PSI_EQ_FRACTION) * self.psi_a_wb / k;
+        if k > 0.0 {
+            (edge, f64::INFINITY)
+        } else if k < 0.0 {
+            (f64::NEG_INFINITY, edge)
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        }
+    }
+
+    /// I_od clamped into [`Self::flux_current_range_a`].
+    fn clamp_flux_current(&self, i_od_a: f64) -> f64 {
+        let (lo, hi) = self.flux_current_range_a();
+        i_od_a.max(lo).min(hi)
+    }
+}
+
+/// Every quantity of eqs. (10)–(11) at one operating point (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PmsmOperatingPoint {
+    /// Motor torque T_m in N·m.
+    pub torque_nm: f64,
+    /// Mechanical speed ω_m in rad/s.
+    pub omega_m_radps: f64,
+    /// Electrical speed ω_e = p_n ω_m in rad/s (10e).
+    pub omega_e_radps: f64,
+    /// Flux (d-axis magnetising) current I_od in A.
+    pub i_od_a: f64,
+    /// Torque (q-axis magnetising) current I_oq in A (10c).
+    pub i_oq_a: f64,
+    /// d-axis iron-loss current I_cd in A (10a).
+    pub i_cd_a: f64,
+    /// q-axis iron-loss current I_cq in A (10a).
+    pub i_cq_a: f64,
+    /// d-axis armature current I_d = I_od + I_cd in A (10b).
+    pub i_d_a: f64,
+    /// q-axis armature current I_q = I_oq + I_cq in A (10b).
+    pub i_q_a: f64,
+    /// d-axis terminal voltage U_d = R_a I_d − ω_e L_q I_oq in V.
+    pub u_d_v: f64,
+    /// q-axis terminal voltage U_q = R_a I_q + ω_e (Ψ_a + L_d I_od) in V.
+    pub u_q_v: f64,
+    /// Mechanical output power P_m = ω_m T_m in W (11a).
+    pub p_m_w: f64,
+    /// Copper loss P_cu = R_a (I_d² + I_q²) in W (11b).
+    pub p_cu_w: f64,
+    /// Iron loss P_fe = R_c (I_cd² + I_cq²) in W (11c).
+    pub p_fe_w: f64,
+    /// Electrical input power P_in = P_m + P_cu + P_fe in W (= U_d I_d + U_q I_q).
+    pub p_in_w: f64,
+}
+
+impl PmsmOperatingPoint {
+    /// Armature current magnitude √(I_d² + I_q²) in A.
+    pub fn current_magnitude_a(&self) -> f64 {
+        self.i_d_a.hypot(self.i_q_a)
+    }
+}
+
+/// Forward model with ideal current control: from the torque T_m, the flux current command I_od
+/// and the shaft speed ω_m, solves (10c)/(10d) for I_oq, then (10a), (10b), (10e), (11a)–(11c).
+///
+/// This is also Step 4 of the practical algorithm (I_d*, I_q* from T and I_od*), with
+/// T_m = k_i T_a / G_i and ω_m = G_i v_x / r.
+///
+/// The voltages follow Morimoto's equivalent circuit: the voltages across R_c are
+/// v_od = −ω_e L_q I_oq and v_oq = ω_e (Ψ_a + L_d I_od), so U_d I_d + U_q I_q = P_m + P_cu + P_fe.
+///
+/// A flux command that would make Ψ_eq < 0.05 Ψ_a (absurd field weakening, or Ψ_eq ≤ 0) is
+/// clamped to the I_od giving Ψ_eq = 0.05 Ψ_a; the returned `i_od_a` is the clamped value.
+pub fn operating_point(
+    p: &PmsmParams,
+    torque_nm: f64,
+    i_od_a: f64,
+    omega_m_radps: f64,
+) -> PmsmOperatingPoint {
+    let i_od_a = p.clamp_flux_current(i_od_a);
+    let omega_e_radps = p.pn() * omega_m_radps;
+    let i_oq_a = torque_nm / (p.pn() * p.psi_eq_wb(i_od_a));
+    let v_od_v = -omega_e_radps * p.l_q_h * i_oq_a;
+    let v_oq_v = omega_e_radps * (p.psi_a_wb + p.l_d_h * i_od_a);
+    let i_cd_a = v_od_v / p.r_c_ohm;
+    let i_cq_a = v_oq_v / p.r_c_ohm;
+    let i_d_a = i_od_a + i_cd_a;
+    let i_q_a = i_oq_a + i_cq_a;
+    let p_m_w = omega_m_radps * torque_nm;
+    let p_cu_w = p.r_a_ohm * (i_d_a * i_d_a + i_q_a * i_q_a);
+    let p_fe_w = p.r_c_ohm * (i_cd_a * i_cd_a + i_cq_a * i_cq_a);
+    PmsmOperatingPoint {
+        torque_nm,
+        omega_m_radps,
+        omega_e_radps,
+        i_od_a,
+        i_oq_a,
+        i_cd_a,
+        i_cq_a,
+        i_d_a,
+        i_q_a,
+        u_d_v: p.r_a_ohm * i_d_a + v_od_v,
+        u_q_v: p.r_a_ohm * i_q_a + v_oq_v,
+        p_m_w,
+        p_cu_w,
+        p_fe_w,
+        p_in_w: p_m_w + p_cu_w + p_fe_w,
+    }
+}
+
+/// Applies the optional limits and returns the operating point actually delivered.
+///
+/// |T| is clamped to `torque_limit_nm`. Then, if `current_limit_a` is set and the current
+/// magnitude exceeds it, |T| is reduced by bisection (I_od kept) to the largest value that fits;
+/// if even T = 0 does not fit, T = 0 and I_od is scaled toward 0 the same way. If the iron-loss
+/// current alone (T = 0, I_od = 0) exceeds the limit, that point is returned, over the limit.
+/// The current magnitude is convex in T and in I_od, so the bisection finds the boundary.
+pub fn limited_operating_point(
+    p: &PmsmParams,
+    torque_cmd_nm: f64,
+    i_od_cmd_a: f64,
+    omega_m_radps: f64,
+) -> PmsmOperatingPoint {
+    let torque_nm = match p.torque_limit_nm {
+        Some(t_max) => torque_cmd_nm.max(-t_max).min(t_max),
+        None => torque_cmd_nm,
+    };
+    let i_od_a = p.clamp_flux_current(i_od_cmd_a);
+    let requested = operating_point(p, torque_nm, i_od_a, omega_m_radps);
+    let Some(i_max_a) = p.current_limit_a else {
+        return requested;
+    };
+    let fits = |op: &PmsmOperatingPoint| op.current_magnitude_a() <= i_max_a;
+    if fits(&requested) {
+        return requested;
+    }
+    let torque_scaled = |s: f64| operating_point(p, s * torque_nm, i_od_a, omega_m_radps);
+    if fits(&torque_scaled(0.0)) {
+        return largest_fitting(torque_scaled, fits);
+    }
+    let flux_scaled = |s: f64| operating_point(p, 0.0, s * i_od_a, omega_m_radps);
+    let no_flux = flux_scaled(0.0);
+    if fits(&no_flux) {
+        largest_fitting(flux_scaled, fits)
+    } else {
+        no_flux
+    }
+}
+
+/// Bisection for the largest s in [0, 1] with `fits(point(s))`, given that s = 0 fits and s = 1
+/// does not; returns the point at the fitting end of the final interval.
+fn largest_fitting(
+    point: impl Fn(f64) -> PmsmOperatingPoint,
+    fits: impl Fn(&PmsmOperatingPoint) -> bool,
+) -> PmsmOperatingPoint {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..LIMIT_BISECTION_STEPS {
+        let mid = 0.5 * (lo + hi);
+        if fits(&point(mid)) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    point(lo)
+}
+
+/// Morimoto's loss-minimising flux current (ref. \[25\]): the I_od in A that minimises P_cu + P_fe
+/// of (11b)–(11c) at fixed torque T_m and speed ω_m.
+///
+/// With I_oq = T/(p_n Ψ_eq(I_od)) the loss is not a polynomial in I_od, so it is minimised
+/// numerically. Bracket: since I_od = I_d − I_cd, the loss is at least R_a R_c/(R_a + R_c) I_od²,
+/// so no |I_od| > √(P_loss(0) (1/R_a + 1/R_c)) beats I_od = 0; the bracket is that interval
+/// intersected with the range where Ψ_eq ≥ 0.05 Ψ_a. A 128-cell scan picks the best cell, then
+/// golden-section search refines it. At T = 0 this equals the paper's Step-2 result −γ/(2β); at
+/// ω = 0 it is the MTPA flux current (zero only if T = 0 or L_d = L_q). At high speed and torque
+/// it can lie beyond −Ψ_a/L_d.
+pub fn loss_minimising_flux_current(p: &PmsmParams, torque_nm: f64, omega_m_radps: f64) -> f64 {
+    let loss_w = |i_od_a: f64| {
+        let op = operating_point(p, torque_nm, i_od_a, omega_m_radps);
+        op.p_cu_w + op.p_fe_w
+    };
+    let bound_a = (loss_w(0.0) * (1.0 / p.r_a_ohm + 1.0 / p.r_c_ohm)).sqrt();
+    let (lo_ok, hi_ok) = p.flux_current_range_a();
+    let lo = (-bound_a).max(lo_ok);
+    let hi = bound_a.min(hi_ok);
+    let cell_a = (hi - lo) / LOSS_SCAN_CELLS as f64;
+    let grid = |k: usize| lo + cell_a * k as f64;
+    let best = (0..=LOSS_SCAN_CELLS)
+        .min_by(|&a, &b| loss_w(grid(a)).total_cmp(&loss_w(grid(b))))
+        .unwrap_or(0);
+    let mut a = grid(best.saturating_sub(1));
+    let mut b = grid((best + 1).min(LOSS_SCAN_CELLS));
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    let mut x1 = b - inv_phi * (b - a);
+    let mut x2 = a + inv_phi * (b - a);
+    let (mut f1, mut f2) = (loss_w(x1), loss_w(x2));
+    for _ in 0..GOLDEN_STEPS {
+        if f1 <= f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - inv_phi * (b - a);
+            f1 = loss_w(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + inv_phi * (b - a);
+            f2 = loss_w(x2);
+        }
+    }
+    let x = 0.5 * (a + b);
+    if loss_w(x) <= loss_w(grid(best)) {
+        x
+    } else {
+        grid(best)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Front motor of Table A1 (i = 1, 2).
+    fn front() -> PmsmParams {
+        PmsmParams {
+            r_a_ohm: 0.142,
+            r_c_ohm: 300.15,
+            l_d_h: 0.0013,
+            l_q_h: 0.0015,
+            psi_a_wb: 0.126,
+            pole_pairs: 12,
+            j_m_kgm2: 0.060,
+            torque_limit_nm: None,
+            current_limit_a: None,
+        }
+    }
+
+    /// Rear motor of Table A1 (i = 3).
+    fn rear() -> PmsmParams {
+        PmsmParams {
+            r_a_ohm: 0.082,
+            r_c_ohm: 300.13,
+            l_d_h: 0.00062,
+            l_q_h: 0.00068,
+            psi_a_wb: 0.181,
+            pole_pairs: 10,
+            j_m_kgm2: 0.096,
+            torque_limit_nm: None,
+            current_limit_a: None,
+        }
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-12)
+    }
+
+    /// Grid of (T, I_od, ω_m) including regeneration and reverse speed.
+    fn grid() -> Vec<(f64, f64, f64)> {
+        let mut g = Vec::new();
+        for t in [-60.0, -20.0, -1.0, 0.0, 5.0, 20.0, 80.0] {
+            for i_od in [-40.0, -10.0, 0.0, 5.0] {
+                for w in [-50.0, 0.0, 10.0, 100.0, 400.0] {
+                    g.push((t, i_od, w));
+                }
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn operating_point_matches_hand_evaluation_of_eqs_10_11() {
+        for p in [front(), rear()] {
+            let (t, i_od, w_m) = (20.0, -10.0, 100.0);
+            let pn = f64::from(p.pole_pairs);
+            let rho = p.l_q_h / p.l_d_h;
+            let w_e = pn * w_m; // (10e)
+            let psi_eq = p.psi_a_wb + (1.0 - rho) * p.l_d_h * i_od; // (10d)
+            let i_oq = t / (pn * psi_eq); // (10c)
+            let i_cd = -w_e * rho * p.l_d_h * i_oq / p.r_c_ohm; // (10a)
+            let i_cq = w_e * (p.psi_a_wb + p.l_d_h * i_od) / p.r_c_ohm; // (10a)
+            let (i_d, i_q) = (i_od + i_cd, i_oq + i_cq); // (10b)
+            let p_m = w_m * t; // (11a)
+            let p_cu = p.r_a_ohm * (i_d * i_d + i_q * i_q); // (11b)
+            let p_fe = p.r_c_ohm * (i_cd * i_cd + i_cq * i_cq); // (11c)
+
+            let op = operating_point(&p, t, i_od, w_m);
+            let pairs = [
+                (op.omega_e_radps, w_e),
+                (op.i_od_a, i_od),
+                (op.i_oq_a, i_oq),
+                (op.i_cd_a, i_cd),
+                (op.i_cq_a, i_cq),
+                (op.i_d_a, i_d),
+                (op.i_q_a, i_q),
+                (op.p_m_w, p_m),
+                (op.p_cu_w, p_cu),
+                (op.p_fe_w, p_fe),
+                (op.p_in_w, p_m + p_cu + p_fe),
+            ];
+            for (got, want) in pairs {
+                assert!(close(got, want, 1e-12), "{got} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn step_4_expressions_in_paper_variables() {
+        // Rear motor through the belt: T_m = k T_a / G, ω_m = G v_x / r (Table A1: G_3, r).
+        let p = rear();
+        let (g, r, v_x, k, t_a, i_od) = (5.033, 0.27, 12.0, 0.4, 150.0, -15.0);
+        let (pn, rho) = (f64::from(p.pole_pairs), p.l_q_h / p.l_d_h);
+        let psi_eq = p.psi_a_wb + (1.0 - rho) * p.l_d_h * i_od;
+        let i_d = i_od - v_x * rho * p.l_d_h / (r * p.r_c_ohm) * k * t_a / psi_eq;
+        let i_q = k * t_a / (pn * g * psi_eq)
+            + pn * g * v_x * (p.psi_a_wb + p.l_d_h * i_od) / (r * p.r_c_ohm);
+        let op = operating_point(&p, k * t_a / g, i_od, g * v_x / r);
+        assert!(close(op.i_d_a, i_d, 1e-12), "{} vs {i_d}", op.i_d_a);
+        assert!(close(op.i_q_a, i_q, 1e-12), "{} vs {i_q}", op.i_q_a);
+    }
+
+    #[test]
+    fn torque_recomputed_from_currents_equals_command() {
+        for p in [front(), rear()] {
+            for (t, i_od, w) in grid() {
+                let op = operating_point(&p, t, i_od, w);
+                let psi_eq = p.psi_a_wb + (1.0 - p.saliency()) * p.l_d_h * op.i_od_a;
+                let t_back = f64::from(p.pole_pairs) * psi_eq * (op.i_q_a - op.i_cq_a);
+                assert!(
+                    (t_back - t).abs() <= 1e-12 * t.abs().max(1.0),
+                    "{t_back} vs {t}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn terminal_power_equals_output_plus_losses() {
+        for p in [front(), rear()] {
+            for (t, i_od, w) in grid() {
+                let op = operating_point(&p, t, i_od, w);
+                let ui = op.u_d_v * op.i_d_a + op.u_q_v * op.i_q_a;
+                let sum = op.p_m_w + op.p_cu_w + op.p_fe_w;
+                let scale = op.p_m_w.abs() + op.p_cu_w + op.p_fe_w;
+                assert!((ui - sum).abs() <= 1e-12 * scale.max(1e-9), "{ui} vs {sum}");
+                assert_eq!(op.p_in_w, sum);
+            }
+        }
+    }
+
+    #[test]
+    fn regeneration_returns_power() {
+        let op = operating_point(&front(), -20.0, 0.0, 100.0);
+        assert!(op.p_m_w < 0.0 && op.p_in_w < 0.0 && op.p_in_w > op.p_m_w);
+    }
+
+    #[test]
+    fn paper_claims_on_table_a1_parameters() {
+        // "2 R_a / R_c is less than 0.1%": 0.284/300.15 = 0.0946 %, 0.164/300.13 = 0.0546 %.
+        assert!(2.0 * front().r_a_ohm / front().r_c_ohm < 1e-3);
+        assert!(2.0 * rear().r_a_ohm / rear().r_c_ohm < 1e-3);
+        // Ψ_eq deviation at I_od = −40 A is (L_q − L_d)·40/Ψ_a. Rear: 0.06e-3·40/0.181 = 1.33 %,
+        // as the paper says. Front: 0.2e-3·40/0.126 = 6.35 %, not the paper's 0.64 % (that would
+        // need L_q − L_d = 0.02 mH, e.g. L_q = 1.32 mH instead of 1.5 mH).
+        let deviation = |p: &PmsmParams| p.psi_eq_wb(-40.0) / p.psi_a_wb - 1.0;
+        assert!(close(deviation(&front()), 0.0002 * 40.0 / 0.126, 1e-9));
+        assert!((deviation(&front()) - 0.0635).abs() < 5e-5);
+        assert!((deviation(&rear()) - 0.0133).abs() < 5e-5);
+    }
+
+    #[test]
+    fn absurd_flux_command_is_clamped_to_five_percent_flux() {
+        // Front: Ψ_eq = 0.126 − 0.0002 I_od, so Ψ_eq = 0.05 Ψ_a at I_od = 0.95·0.126/0.0002.
+        let p = front();
+        let op = operating_point(&p, 10.0, 1000.0, 50.0);
+        assert!(close(op.i_od_a, 0.95 * 0.126 / 0.0002, 1e-12));
+        assert!(close(op.i_oq_a, 10.0 / (12.0 * 0.05 * 0.126), 1e-9));
+        // A machine with L_d > L_q hits the floor on the negative side.
+        let q = PmsmParams {
+            l_d_h: 0.002,
+            l_q_h: 0.001,
+            ..front()
+        };
+        let op = operating_point(&q, 10.0, -1e6, 50.0);
+        assert!(close(op.i_od_a, -0.95 * 0.126 / 0.001, 1e-12));
+        assert!(op.p_in_w.is_finite());
+    }
+
+    #[test]
+    fn torque_limit_clamps_both_signs() {
+        let p = PmsmParams {
+            torque_limit_nm: Some(30.0),
+            ..front()
+        };
+        assert_eq!(
+            limited_operating_point(&p, 50.0, -5.0, 80.0).torque_nm,
+            30.0
+        );
+        assert_eq!(
+            limited_operating_point(&p, -50.0, -5.0, 80.0).torque_nm,
+            -30.0
+        );
+        assert_eq!(
+            limited_operating_point(&p, 12.0, -5.0, 80.0).torque_nm,
+            12.0
+        );
+        assert_eq!(
+            limited_operating_point(&front(), 500.0, 0.0, 80.0).torque_nm,
+            500.0
+        );
+    }
+
+    #[test]
+    fn current_limit_reduces_torque_then_flux() {
+        let p = PmsmParams {
+            current_limit_a: Some(100.0),
+            ..front()
+        };
+        for t_cmd in [200.0, -200.0] {
+            let op = limited_operating_point(&p, t_cmd, -10.0, 150.0);
+            assert!(op.current_magnitude_a() <= 100.0);
+            assert!(op.current_magnitude_a() > 100.0 - 1e-6);
+            assert_eq!(op.i_od_a, -10.0);
+            assert!(op.torque_nm.signum() == t_cmd.signum() && op.torque_nm.abs() < 200.0);
+        }
+        let within = limited_operating_point(&p, 50.0, -10.0, 150.0);
+        assert_eq!(within, operating_point(&p, 50.0, -10.0, 150.0));
+
+        let tight = PmsmParams {
+            current_limit_a: Some(5.0),
+            ..front()
+        };
+        let op = limited_operating_point(&tight, 40.0, -20.0, 100.0);
+        assert_eq!(op.torque_nm, 0.0);
+        assert!(op.i_od_a < 0.0 && op.i_od_a > -20.0);
+        assert!(op.current_magnitude_a() <= 5.0 && op.current_magnitude_a() > 5.0 - 1e-6);
+    }
+
+    #[test]
+    fn loss_minimiser_is_never_worse_than_a_brute_force_grid() {
+        let loss = |p: &PmsmParams, t: f64, i_od: f64, w: f64| {
+            let op = operating_point(p, t, i_od, w);
+            op.p_cu_w + op.p_fe_w
+        };
+        // Best (loss, I_od) on n + 1 points of [c − h, c + h].
+        let scan = |p: &PmsmParams, t: f64, w: f64, c: f64, h: f64, n: u32| {
+            (0..=n)
+                .map(|k| c - h + 2.0 * h * f64::from(k) / f64::from(n))
+                .map(|x| (loss(p, t, x, w), x))
+                .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a })
+        };
+        for p in [front(), rear()] {
+            // Independent of the minimiser's bracket: ±4 Ψ_a/L_d (Ψ_eq stays > 0.05 Ψ_a there),
+            // then a fine grid over ±2 coarse cells around the coarse optimum.
+            let span = 4.0 * p.psi_a_wb / p.l_d_h;
+            for t in [-40.0, 0.0, 3.0, 25.0, 90.0, 300.0] {
+                for w in [0.0, 30.0, 150.0, 600.0, 2000.0, 5000.0] {
+                    let best = loss_minimising_flux_current(&p, t, w);
+                    let l_best = loss(&p, t, best, w);
+                    let n = 20_000;
+                    let (_, x_coarse) = scan(&p, t, w, 0.0, span, n);
+                    let (l_grid, _) = scan(&p, t, w, x_coarse, 4.0 * span / f64::from(n), n);
+                    assert!(
+                        l_best <= l_grid * (1.0 + 1e-12),
+                        "T {t} ω {w}: {l_best} > {l_grid}"
+                    );
+                    assert!(l_grid - l_best <= 1e-6 * l_grid, "T {t} ω {w}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn loss_minimiser_at_zero_torque_is_the_paper_step_2_optimum() {
+        // P^J of (26e): β I_od² + γ I_od + …, optimum −γ/(2β) with (26f), (26g); rear motor.
+        let p = rear();
+        let (g, r, v_x) = (5.033, 0.27, 15.0);
+        let a = f64::from(p.pole_pairs) * g * v_x / (r * p.r_c_ohm);
+        let beta = p.r_a_ohm + (p.r_a_ohm + p.r_c_ohm) * a * a * p.l_d_h * p.l_d_h;
+        let gamma = 2.0 * (p.r_a_ohm + p.r_c_ohm) * a * a * p.psi_a_wb * p.l_d_h;
+        let got = loss_minimising_flux_current(&p, 0.0, g * v_x / r);
+        assert!(close(got, -gamma / (2.0 * beta), 1e-6), "{got}");
+        assert!(got < 0.0);
+        assert!(loss_minimising_flux_current(&front(), 0.0, 0.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn loss_minimiser_at_standstill_is_mtpa() {
+        // At ω = 0 there are no iron-loss currents, so the optimum is MTPA: for a current
+        // magnitude I, I_d = (Ψ_a − √(Ψ_a² + 8 (L_q − L_d)² I²)) / (4 (L_q − L_d)).
+        for p in [front(), rear()] {
+            let dl = p.l_q_h - p.l_d_h;
+            for i in [20.0, 80.0, 200.0] {
+                let i_d =
+                    (p.psi_a_wb - (p.psi_a_wb.powi(2) + 8.0 * dl * dl * i * i).sqrt()) / (4.0 * dl);
+                let i_q = (i * i - i_d * i_d).sqrt();
+                let t = f64::from(p.pole_pairs) * (p.psi_a_wb - dl * i_d) * i_q;
+                let got = loss_minimising_flux_current(&p, t, 0.0);
+                assert!((got - i_d).abs() < 1e-6 * i, "{got} vs {i_d}");
+                assert!(got < 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn validate_names_the_bad_field() {
+        assert_eq!(front().validate(), Ok(()));
+        let bad = PmsmParams {
+            r_a_ohm: -0.1,
+            ..front()
+        };
+        assert_eq!(
+            bad.validate().map_err(|e| e.field),
+            Err("r_a_ohm".to_string())
+        );
+        let bad = PmsmParams {
+            pole_pairs: 0,
+            ..front()
+        };
+        assert_eq!(
+            bad.validate().map_err(|e| e.field),
+            Err("pole_pairs".to_string())
+        );
+        let bad = PmsmParams {
+            current_limit_a: Some(0.0),
+            ..front()
+        };
+        assert_eq!(
+            bad.validate().map_err(|e| e.field),
+            Err("current_limit_a".to_string())
+        );
+        let bad = PmsmParams {
+            l_q_h: f64::NAN,
+            ..front()
+        };
+        assert_eq!(
+            bad.validate().map_err(|e| e.field),
+            Err("l_q_h".to_string())
+        );
+    }
+
+    #[test]
+    fn serde_reads_toml_and_rejects_unknown_fields() {
+        let text = "r_a_ohm = 0.142\nr_c_ohm = 300.15\nl_d_h = 0.0013\nl_q_h = 0.0015\n\
+                    psi_a_wb = 0.126\npole_pairs = 12\nj_m_kgm2 = 0.060\n";
+        let p: PmsmParams = toml::from_str(text).unwrap();
+        assert_eq!(p, front());
+        assert!(toml::from_str::<PmsmParams>(&format!("{text}r_s_ohm = 1.0\n")).is_err());
+        let limited: PmsmParams =
+            toml::from_str(&format!("{text}torque_limit_nm = 30.0\n")).unwrap();
+        assert_eq!(limited.torque_limit_nm, Some(30.0));
+    }
+}
