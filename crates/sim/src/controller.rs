@@ -21,7 +21,8 @@ pub enum ControllerConfig {
     /// Zero torque on every motor.
     Coast,
     /// PI control of the body speed v_x; the total wheel torque is split equally between the
-    /// driven wheels (k_i = 1/N), zero flux current.
+    /// driven wheels (k_i = 1/N), zero flux current. While v_ref = 0 the integrator is reset,
+    /// so a stop ends at rest instead of reversing on the wound-up integral.
     SpeedPi {
         /// Proportional gain, wheel torque per speed error, N m/(m/s) (default 200).
         #[serde(default = "default_kp")]
@@ -123,7 +124,11 @@ impl Controller {
             }),
             Self::SpeedPi { kp, ki, integral_m } => {
                 let error = obs.v_ref_mps - obs.vx_mps;
-                *integral_m += error * obs.dt_s;
+                if obs.v_ref_mps == 0.0 {
+                    *integral_m = 0.0;
+                } else {
+                    *integral_m += error * obs.dt_s;
+                }
                 let total_wheel_torque = *kp * error + *ki * *integral_m;
                 for (cmd, g) in out.iter_mut().zip(obs.gear_ratio) {
                     *cmd = MotorCommand {

@@ -10,6 +10,9 @@ use crate::error::SimError;
 use crate::scenario::{FrictionSchedule, ResolvedScenario, SpeedReference};
 use crate::world::{VehicleWorld, WheelContact, WheelState};
 
+/// Slip statistics only count wheels moving at least this fast, m/s.
+pub const SLIP_STATS_MIN_SPEED_MPS: f64 = 1.0;
+
 /// Everything measured about one wheel in the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct WheelSample {
@@ -28,7 +31,7 @@ pub struct WheelSample {
 /// Running statistics for the summary.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RunStats {
-    /// Σ|λ_i| over steps and wheels in contact.
+    /// Σ|λ_i| over steps and loaded wheels faster than [`SLIP_STATS_MIN_SPEED_MPS`].
     pub slip_abs_sum: f64,
     /// Number of terms in `slip_abs_sum`.
     pub slip_count: u64,
@@ -217,9 +220,15 @@ impl Simulation {
         self.ax_mps2 = (vx - self.vx_mps) / dt;
         self.vx_mps = vx;
         self.measure_wheels();
-        for (sample, contact) in self.wheels.iter_mut().zip(&self.contacts) {
+        for ((sample, contact), wheel) in self.wheels.iter_mut().zip(&self.contacts).zip(&self.model.wheels) {
             sample.contact = *contact;
-            if contact.fz_n > 0.0 {
+            // Below 1 m/s the slip ratio of eq. (6) is dominated by ε: not counted.
+            let speed = sample
+                .state
+                .centre_vx_mps
+                .abs()
+                .max((wheel.radius_m * sample.state.omega_w_radps).abs());
+            if contact.fz_n > 0.0 && speed >= SLIP_STATS_MIN_SPEED_MPS {
                 let slip = contact.forces.slip_ratio.abs();
                 self.stats.slip_abs_sum += slip;
                 self.stats.slip_count += 1;

@@ -94,10 +94,20 @@ pub struct WheelState {
     pub centre_vx_mps: f64,
 }
 
+/// Mass properties of one body as the model gives them (rapier's cached world COM is only
+/// refreshed inside a step, so forces and energies use these).
+#[derive(Debug, Clone, Copy)]
+struct BodyProps {
+    mass_kg: f64,
+    com_ls: Vector,
+    inertia_ls: Matrix,
+}
+
 /// The scene.
 pub struct VehicleWorld {
     world: PhysicsWorld,
     bodies: Vec<RigidBodyHandle>,
+    props: Vec<BodyProps>,
     ground: ColliderHandle,
     tyres: Vec<TransientSlip>,
     /// Control period, s.
@@ -138,6 +148,7 @@ impl VehicleWorld {
 
         let chassis_pose = equilibrium_pose(model);
         let mut bodies = Vec::with_capacity(model.links.len());
+        let mut props = Vec::with_capacity(model.links.len());
         for (i, link) in model.links.iter().enumerate() {
             let mut inertia = link.inertia_ls;
             if let Some(w) = model.wheels.iter().find(|w| w.link == i) {
@@ -145,11 +156,20 @@ impl VehicleWorld {
                 let a = w.axle_ls.into_inner();
                 inertia += a * a.transpose() * w.reflected_rotor_inertia_kgm2();
             }
-            let props =
-                MassProperties::with_inertia_matrix(to_glam(&link.com_ls), link.mass_kg, matrix_of(&inertia));
+            let body_props = BodyProps {
+                mass_kg: link.mass_kg,
+                com_ls: to_glam(&link.com_ls),
+                inertia_ls: matrix_of(&inertia),
+            };
+            props.push(body_props);
+            let mprops = MassProperties::with_inertia_matrix(
+                body_props.com_ls,
+                body_props.mass_kg,
+                body_props.inertia_ls,
+            );
             let body = RigidBodyBuilder::dynamic()
                 .pose(pose_of(&(chassis_pose * link.pose_cs)))
-                .additional_mass_properties(props)
+                .additional_mass_properties(mprops)
                 .can_sleep(false)
                 .build();
             bodies.push(world.bodies.insert(body));
@@ -193,6 +213,7 @@ impl VehicleWorld {
         let mut out = Self {
             world,
             bodies,
+            props,
             ground,
             tyres: vec![TransientSlip::default(); model.wheels.len()],
             dt_s,
@@ -269,21 +290,37 @@ impl VehicleWorld {
         self.cog_velocity(model).dot(heading)
     }
 
+    /// World position of body `i`'s centre of mass.
+    fn com_ws(&self, i: usize) -> Vector {
+        self.world.bodies[self.bodies[i]]
+            .position()
+            .transform_point(self.props[i].com_ls)
+    }
+
     /// Combined COG position in the world, m.
     pub fn cog_ws(&self, model: &VehicleModel) -> Vector {
-        let mut moment = Vector::ZERO;
-        for (link, h) in model.links.iter().zip(&self.bodies) {
-            moment += self.world.bodies[*h].center_of_mass() * link.mass_kg;
-        }
+        let moment: Vector = (0..self.bodies.len())
+            .map(|i| self.com_ws(i) * self.props[i].mass_kg)
+            .sum();
         moment / model.total_mass_kg()
     }
 
     fn cog_velocity(&self, model: &VehicleModel) -> Vector {
-        let mut momentum = Vector::ZERO;
-        for (link, h) in model.links.iter().zip(&self.bodies) {
-            momentum += self.world.bodies[*h].linvel() * link.mass_kg;
-        }
+        let momentum: Vector = self
+            .bodies
+            .iter()
+            .zip(&self.props)
+            .map(|(h, p)| self.world.bodies[*h].linvel() * p.mass_kg)
+            .sum();
         momentum / model.total_mass_kg()
+    }
+
+    /// Adds `force` acting at `point` (world) to body `i`, as a force plus a moment about its COM.
+    fn add_force_at(&mut self, i: usize, force: Vector, point: Vector) {
+        let arm = point - self.com_ws(i);
+        let rb = &mut self.world.bodies[self.bodies[i]];
+        rb.add_force(force, false);
+        rb.add_torque(arm.cross(force), false);
     }
 
     /// Chassis pitch angle, rad (positive nose down, rotation about +y).
@@ -341,7 +378,6 @@ impl VehicleWorld {
             ..WheelContact::default()
         };
         let carrier = self.bodies[model.links[w.link].parent.unwrap_or(0)];
-        let wheel_body = self.bodies[w.link];
         if let Some(hit) = hit {
             let normal = hit.normal;
             let penetration = w.radius_m - hit.time_of_impact;
@@ -358,7 +394,7 @@ impl VehicleWorld {
             // as in eq. (2), and the pitch and roll moments act from road level.
             let point = f.centre + down * w.radius_m;
             let force = heading * forces.fx_n + lateral * forces.fy_n + normal * fz;
-            self.world.bodies[wheel_body].add_force_at_point(force, point, false);
+            self.add_force_at(w.link, force, point);
             contact.penetration_m = penetration;
             contact.fz_n = fz;
             contact.forces = forces;
@@ -373,7 +409,7 @@ impl VehicleWorld {
         }
         // Motor torque G T_m on the wheel, its reaction on the carrier (so the body pitches).
         let torque = f.axle * wheel_torque_nm;
-        self.world.bodies[wheel_body].add_torque(torque, false);
+        self.world.bodies[self.bodies[w.link]].add_torque(torque, false);
         self.world.bodies[carrier].add_torque(-torque, false);
         contact
     }
@@ -387,7 +423,7 @@ impl VehicleWorld {
         }
         let drag = -v / speed * model.aero.drag_force_n(speed);
         let point = self.cog_ws(model);
-        self.world.bodies[self.bodies[0]].add_force_at_point(drag, point, false);
+        self.add_force_at(0, drag, point);
     }
 
     /// Worst joint constraint error over all joints: distance between the two joint anchors (m)
@@ -418,14 +454,16 @@ impl VehicleWorld {
     /// reflected rotors) plus gravitational potential (z = 0 at road level), J.
     pub fn mechanical_energy_j(&self, model: &VehicleModel) -> f64 {
         let g = model.gravity_mps2;
-        self.bodies
-            .iter()
-            .map(|h| {
-                let rb = &self.world.bodies[*h];
-                let m = rb.mass();
+        (0..self.bodies.len())
+            .map(|i| {
+                let rb = &self.world.bodies[self.bodies[i]];
+                let p = &self.props[i];
+                let rot = Matrix::from_quat(*rb.rotation());
                 let w = rb.angvel();
-                let iw = world_inertia(rb) * w;
-                0.5 * m * rb.linvel().length_squared() + 0.5 * w.dot(iw) + m * g * rb.center_of_mass().z
+                let iw = rot * p.inertia_ls * rot.transpose() * w;
+                0.5 * p.mass_kg * rb.linvel().length_squared()
+                    + 0.5 * w.dot(iw)
+                    + p.mass_kg * g * self.com_ws(i).z
             })
             .sum()
     }
@@ -444,11 +482,6 @@ impl VehicleWorld {
     pub fn tyre_states(&self) -> &[TransientSlip] {
         &self.tyres
     }
-}
-
-fn world_inertia(rb: &RigidBody) -> Matrix {
-    let rot = Matrix::from_quat(*rb.rotation());
-    rot * rb.mass_properties().local_mprops.reconstruct_inertia_matrix() * rot.transpose()
 }
 
 /// Chassis pose with every tyre at its static deflection Z_i / k_i: height, pitch and roll
