@@ -210,6 +210,14 @@ impl VehicleWorld {
                 .insert(bodies[parent], bodies[i], builder.build(), true);
         }
 
+        // rapier gives every free angular DOF a default damping of 0.1 (generalized units): on a
+        // wheel spinning at 100 rad/s that is a 10 N m brake. The physics here has no such term.
+        if let Some(link) = world.multibody_joints.rigid_body_link(bodies[0]).copied()
+            && let Some(mb) = world.multibody_joints.get_multibody_mut(link.multibody)
+        {
+            mb.damping_mut().fill(0.0);
+        }
+
         let mut out = Self {
             world,
             bodies,
@@ -230,7 +238,9 @@ impl VehicleWorld {
 
     /// Sets every body moving forward at `speed_mps` with the wheels rolling without slip.
     fn set_forward_speed(&mut self, model: &VehicleModel, speed_mps: f64) {
-        let v = self.world.bodies[self.bodies[0]].rotation() * Vector::X * speed_mps;
+        // Along the road, not along the (slightly pitched) chassis axis.
+        let heading = (self.world.bodies[self.bodies[0]].rotation() * Vector::X).with_z(0.0);
+        let v = heading.normalize_or_zero() * speed_mps;
         for (i, h) in self.bodies.iter().enumerate() {
             let rb = &mut self.world.bodies[*h];
             rb.set_linvel(v, true);

@@ -156,6 +156,32 @@ impl TransientSlip {
     }
 }
 
+impl TransientSlip {
+    /// Energy stored in the deflected contact patch at road friction `mu` and load `fz_n`, J:
+    /// Φ = μZ σ_x ∫₀^{u_x/σ_x} f_x(s) ds + μZ σ_y ∫₀^{u_y/σ_y} f_y(atan t) dt, the potential
+    /// of the pure-slip forces over the deflections (Simpson's rule, 64 intervals). The storage
+    /// function of Proposition 1 needs it, since a relaxation-length tyre stores energy.
+    pub fn stored_energy_j(&self, params: &TyreParams, mu: f64, fz_n: f64) -> f64 {
+        let mu_z = mu.max(0.0) * fz_n.max(0.0);
+        let sx = (self.deflection_x_m / params.relaxation_length_x_m).clamp(-1.0, 1.0);
+        let ty = self.deflection_y_m / params.relaxation_length_y_m;
+        let fx = |s: f64| params.longitudinal.normalized_force(s);
+        let fy = |t: f64| params.lateral.normalized_force(t.atan());
+        mu_z * (params.relaxation_length_x_m * simpson(fx, sx)
+            + params.relaxation_length_y_m * simpson(fy, ty))
+    }
+}
+
+/// ∫₀^x f by Simpson's rule with 64 intervals.
+fn simpson(f: impl Fn(f64) -> f64, x: f64) -> f64 {
+    const N: usize = 64;
+    let h = x / N as f64;
+    let inner: f64 = (1..N)
+        .map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 })
+        .sum();
+    h / 3.0 * (f(0.0) + inner + f(x))
+}
+
 /// One backward-Euler step of du/dt = source - rate u: (u + dt source) / (1 + dt rate), and the
 /// steady state source / rate for dt = +inf (rate > 0).
 fn backward_euler_relax(u: f64, source: f64, rate: f64, dt: f64) -> f64 {
@@ -449,5 +475,29 @@ mod tests {
         undamped.low_speed_damping_ns_per_m = 0.0;
         let (_, max_mps) = spin_down(&undamped);
         assert!(max_mps > 0.1, "{max_mps}");
+    }
+}
+
+#[cfg(test)]
+mod stored_energy_tests {
+    use super::*;
+
+    #[test]
+    fn stored_energy_is_the_spring_energy_in_the_linear_range() {
+        let p = TyreParams::new(
+            MagicFormula::Pacejka { b: 10.0, c: 1.9, e: 0.97 },
+            MagicFormula::Pacejka { b: 10.0, c: 1.3, e: 0.97 },
+        );
+        let (mu, z) = (0.8, 1000.0);
+        let u = TransientSlip { deflection_x_m: 1e-4, deflection_y_m: 0.0 };
+        // F ≈ μZ B C u/σ is a spring of stiffness μZ B C / σ: Φ = ½ k u².
+        let k = mu * z * 19.0 / p.relaxation_length_x_m;
+        let expected = 0.5 * k * 1e-8;
+        assert!((u.stored_energy_j(&p, mu, z) / expected - 1.0).abs() < 1e-3);
+        // Non-negative and even in the deflection.
+        let v = TransientSlip { deflection_x_m: -0.1, deflection_y_m: 0.05 };
+        let w = TransientSlip { deflection_x_m: 0.1, deflection_y_m: -0.05 };
+        assert!(v.stored_energy_j(&p, mu, z) > 0.0);
+        assert!((v.stored_energy_j(&p, mu, z) - w.stored_energy_j(&p, mu, z)).abs() < 1e-9);
     }
 }

@@ -535,3 +535,74 @@ fn joint_names(robot: &urdf_rs::Robot) -> String {
         .collect::<Vec<_>>()
         .join(", ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Table A1 and the appendix, typed from the paper (not read from the model files).
+    const M: f64 = 350.0;
+    const LF: f64 = 0.678;
+    const LR: f64 = 1.039;
+    const HG: f64 = 0.65;
+    const G: f64 = 9.81;
+
+    fn preset() -> VehicleModel {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        match VehicleModel::load(&dir.join("three_wheel_ev.urdf"), None) {
+            Ok(m) => m,
+            Err(e) => panic!("preset does not load: {e}"),
+        }
+    }
+
+    #[test]
+    fn preset_matches_table_a1() {
+        let m = preset();
+        assert!((m.total_mass_kg() - M).abs() < 1e-9);
+        let cog = m.cog_cs();
+        // l_f behind the front axle (the chassis frame's origin), on the centre line, h_g up.
+        assert!((cog.x + LF).abs() < 1e-5, "cog x {}", cog.x);
+        assert!(cog.y.abs() < 1e-12);
+        assert!((m.cog_height_m() - HG).abs() < 1e-5);
+        assert!((m.wheels[2].centre_cs.x.abs() - (LF + LR)).abs() < 1e-12);
+        let r = [0.27; 3];
+        let jw = [0.6847, 0.6847, 1.055];
+        let jm = [0.060, 0.060, 0.096];
+        let g = [1.0, 1.0, 5.033];
+        for (i, w) in m.wheels.iter().enumerate() {
+            assert_eq!(w.number, i + 1);
+            assert!((w.radius_m - r[i]).abs() < 1e-12);
+            assert!((w.wheel_inertia_kgm2 - jw[i]).abs() < 1e-12);
+            assert!((w.spin_inertia_kgm2() - (jw[i] + g[i] * g[i] * jm[i])).abs() < 1e-12);
+            // Eq. (5): J_eq = J_m + G⁻² J_w.
+            assert!((w.equivalent_inertia_kgm2() - (jm[i] + jw[i] / (g[i] * g[i]))).abs() < 1e-12);
+        }
+        assert_eq!(m.wheels[0].joint, "spin_fl");
+        assert!(m.wheels[0].centre_cs.y > 0.0 && m.wheels[1].centre_cs.y < 0.0);
+    }
+
+    #[test]
+    fn static_loads_match_a1_a2_at_rest() {
+        let z = preset().static_wheel_loads_n();
+        let l = LF + LR;
+        let front = M * LR * G / (2.0 * l);
+        let rear = M * LF * G / l;
+        // The URDF rounds the chassis COM to 1 µm, so agreement is to ~1e-6 relative.
+        assert!((z[0] / front - 1.0).abs() < 1e-5 && (z[1] / front - 1.0).abs() < 1e-5, "{z:?}");
+        assert!((z[2] / rear - 1.0).abs() < 1e-5, "{z:?}");
+    }
+
+    #[test]
+    fn payload_keeps_the_cog() {
+        let m = preset();
+        let p = match m.with_payload(80.0) {
+            Ok(p) => p,
+            Err(e) => panic!("{e}"),
+        };
+        assert!((p.total_mass_kg() - (M + 80.0)).abs() < 1e-9);
+        assert!((p.cog_cs() - m.cog_cs()).norm() < 1e-9);
+        // The chassis inertia grows by the parallel-axis terms, so it stays physical.
+        assert!(p.links[0].inertia_ls[(1, 1)] > m.links[0].inertia_ls[(1, 1)]);
+        assert!(m.with_payload(-1.0).is_err());
+    }
+}

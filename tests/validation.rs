@@ -1,0 +1,291 @@
+//! Validation of the 3D model against independent results: statics, the load transfer of
+//! (a1)/(a2), a closed-form coast-down, the storage inequality of Proposition 1, and the energy
+//! bookkeeping. The reference numbers are Table A1's, typed here from the paper.
+
+use std::path::{Path, PathBuf};
+
+use evsim_sim::controller::Controller;
+use evsim_sim::world::{VehicleWorld, settled_wheel_loads_n};
+use evsim_sim::{Scenario, Simulation};
+use evsim_vehicle::VehicleModel;
+
+const M: f64 = 350.0;
+const LF: f64 = 0.678;
+const LR: f64 = 1.039;
+const HG: f64 = 0.65;
+const G: f64 = 9.81;
+const L: f64 = LF + LR;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn preset() -> VehicleModel {
+    VehicleModel::load(&repo().join("models/three_wheel_ev.urdf"), None)
+        .unwrap_or_else(|e| panic!("preset: {e}"))
+}
+
+/// A simulation of a scenario given as TOML text (paths relative to `tests/`).
+fn simulation(text: &str) -> Simulation {
+    simulation_with(text, |_| {})
+}
+
+/// The same with the vehicle model changed by `edit` first.
+fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulation {
+    let file = repo().join("tests/inline.toml");
+    let s = Scenario::from_str_at(text, Path::new(&file), &[]).unwrap_or_else(|e| panic!("{e}"));
+    let mut model = VehicleModel::load(&s.urdf, s.params.as_deref()).unwrap_or_else(|e| panic!("{e}"));
+    edit(&mut model);
+    let sc = &s.scenario;
+    let world = VehicleWorld::new(&model, sc.control_period_s, sc.physics, sc.initial_speed_mps);
+    Simulation::from_parts(
+        model,
+        world,
+        Controller::new(&sc.controller),
+        s.reference.clone(),
+        s.friction.clone(),
+        s.duration_s,
+    )
+}
+
+/// (a1)/(a2): front (each) and rear loads at longitudinal acceleration `a`.
+fn a1_a2(a: f64) -> (f64, f64) {
+    let front = M * LR * G / (2.0 * L) - M * HG * a / (2.0 * L);
+    let rear = M * LF * G / L + M * HG * a / L;
+    (front, rear)
+}
+
+#[test]
+fn settled_static_loads_match_statics_within_1_percent() {
+    let z = settled_wheel_loads_n(&preset(), 0.001, 3.0, 0.807);
+    let (front, rear) = a1_a2(0.0);
+    for (zi, expected) in z.iter().zip([front, front, rear]) {
+        assert!((zi / expected - 1.0).abs() < 0.01, "{z:?} vs {front}, {rear}");
+    }
+}
+
+#[test]
+fn steady_acceleration_load_transfer_matches_a1_a2_within_3_percent() {
+    // 2 m/s² from rest on a dry road with the equal-split speed controller. (a1)/(a2) leave out
+    // the drag, whose tyre reaction also pitches the car (≈ 38 N more on the rear at 15 m/s), so
+    // the comparison runs without drag; what remains is the ≈ 20 N of the spinning wheels'
+    // angular momentum, also outside (a1)/(a2).
+    let mut sim = simulation_with(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = 9.0
+        [reference]
+        points = [[0.0, 0.0], [10.0, 20.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "speed_pi"
+        kp_nm_per_mps = 400.0
+        ki_nm_per_m = 400.0
+        "#,
+        |m| m.aero.drag_coefficient = 0.0,
+    );
+    let (mut z, mut a, mut n) = ([0.0; 3], 0.0, 0.0);
+    while !sim.finished() {
+        sim.step();
+        if sim.t_s > 4.0 {
+            for (zi, w) in z.iter_mut().zip(&sim.wheels) {
+                *zi += w.contact.fz_n;
+            }
+            a += sim.ax_mps2;
+            n += 1.0;
+        }
+    }
+    let a = a / n;
+    let z = z.map(|zi| zi / n);
+    assert!((a - 2.0).abs() < 0.1, "mean acceleration {a}");
+    let (front, rear) = a1_a2(a);
+    let (front0, rear0) = a1_a2(0.0);
+    // The transfer itself is visible (about 130 N per front wheel), not just the static share.
+    assert!(front0 - z[0] > 100.0 && z[2] - rear0 > 200.0, "{z:?}");
+    for (zi, expected) in z.iter().zip([front, front, rear]) {
+        assert!((zi / expected - 1.0).abs() < 0.03, "{z:?} vs a1/a2 {front}, {rear} at a = {a}");
+    }
+}
+
+#[test]
+fn coast_down_on_aerodynamic_drag_matches_closed_form_within_1_percent() {
+    let model = preset();
+    let mut sim = simulation(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = 40.0
+        initial_speed_mps = 30.0
+        [reference]
+        points = [[0.0, 0.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "coast"
+        "#,
+    );
+    // m_eff dv/dt = −c v², m_eff = m + Σ (J_w + G² J_m)/r²  ⇒  v(t) = v0 / (1 + c v0 t / m_eff).
+    let c = 0.5 * model.aero.air_density_kgpm3 * model.aero.drag_coefficient * model.aero.frontal_area_m2;
+    let jw = [0.6847, 0.6847, 1.055];
+    let jm = [0.060, 0.060, 0.096];
+    let g = [1.0, 1.0, 5.033];
+    let rotating: f64 = (0..3).map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27)).sum();
+    let m_eff = M + rotating;
+    let v0 = 30.0;
+    let mut checked = 0;
+    while !sim.finished() {
+        sim.step();
+        if sim.steps % 5000 == 0 {
+            let expected = v0 / (1.0 + c * v0 * sim.t_s / m_eff);
+            let rel = sim.vx_mps / expected - 1.0;
+            assert!(rel.abs() < 0.01, "t = {} s: v = {} vs {expected}", sim.t_s, sim.vx_mps);
+            // Without the rotating inertia the closed form would be off by more than the tolerance.
+            let without = v0 / (1.0 + c * v0 * sim.t_s / M);
+            assert!(sim.t_s < 10.0 || (sim.vx_mps / without - 1.0).abs() > 0.02);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 8);
+}
+
+#[test]
+fn no_creep_at_rest() {
+    let mut sim = simulation(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = 10.0
+        [reference]
+        points = [[0.0, 0.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "coast"
+        "#,
+    );
+    while !sim.finished() {
+        sim.step();
+    }
+    assert!(sim.distance_m().abs() < 1e-4, "moved {} m", sim.distance_m());
+    assert!(sim.vx_mps.abs() < 1e-5, "v = {}", sim.vx_mps);
+}
+
+/// Acceleration onto a low-friction patch (the wheels slip), cruise and braking to rest.
+const SLIP_RUN: &str = r#"
+    vehicle = "../models/three_wheel_ev.urdf"
+    duration_s = 16.0
+    [reference]
+    points = [[0.0, 0.0], [6.0, 12.0], [10.0, 12.0], [15.0, 0.0], [16.0, 0.0]]
+    [friction]
+    mu = 0.807
+    [[friction.windows]]
+    start_s = 3.0
+    end_s = 4.0
+    mu = 0.25
+    [controller]
+    kind = "speed_pi"
+    kp_nm_per_mps = 600.0
+    ki_nm_per_m = 300.0
+"#;
+
+#[test]
+fn storage_function_never_grows_faster_than_the_motor_power() {
+    // Proposition 1 in the 3D model. S = kinetic energy of all bodies (translation, pitch and
+    // heave, wheel spin with the reflected rotors: ½ m v² + Σ ½ J_eq ω_m² and more) + gravity
+    // potential + tyre radial-spring energy + the energy Φ in the deflected contact patches of
+    // the relaxation-length tyres. Over a step, ΔS ≤ Σ T_m ω̄_m dt, with ω̄ the mean of the
+    // speeds before and after (the work of a torque held over the step). Φ is evaluated at the
+    // friction and load of the step on both sides, so a step change of μ (which rescales Φ at a
+    // fixed deflection, energy that does not come from the motors) is not counted as growth.
+    let mut sim = simulation(SLIP_RUN);
+    sim.step();
+    let mechanical = |sim: &Simulation| {
+        let contacts: Vec<_> = sim.wheels.iter().map(|w| w.contact).collect();
+        sim.world.mechanical_energy_j(&sim.model) + sim.world.tyre_spring_energy_j(&sim.model, &contacts)
+    };
+    let patch = |sim: &Simulation, states: &[evsim_tyre::TransientSlip]| -> f64 {
+        states
+            .iter()
+            .zip(&sim.wheels)
+            .zip(&sim.model.wheels)
+            .map(|((u, w), m)| u.stored_energy_j(&m.tyre, w.contact.mu, w.contact.fz_n))
+            .sum()
+    };
+    let (mut work, mut growth, mut worst_excess, mut worst_power, mut max_slip) =
+        (0.0_f64, 0.0_f64, f64::NEG_INFINITY, 0.0_f64, 0.0_f64);
+    while !sim.finished() {
+        let omega_before: Vec<f64> = sim.wheels.iter().map(|w| w.omega_m_radps).collect();
+        let u_before = sim.world.tyre_states().to_vec();
+        let m_before = mechanical(&sim);
+        sim.step();
+        let dw: f64 = sim
+            .wheels
+            .iter()
+            .zip(&omega_before)
+            .map(|(w, before)| w.motor.torque_nm * 0.5 * (before + w.omega_m_radps) * 0.001)
+            .sum();
+        let ds = mechanical(&sim) - m_before + patch(&sim, sim.world.tyre_states()) - patch(&sim, &u_before);
+        worst_excess = worst_excess.max(ds - dw);
+        worst_power = worst_power.max(dw.abs());
+        work += dw;
+        growth += ds;
+        max_slip = max_slip.max(sim.wheels.iter().map(|w| w.contact.forces.slip_ratio.abs()).fold(0.0, f64::max));
+    }
+    assert!(max_slip > 0.5, "the run must include real wheel slip (max {max_slip})");
+    // Numerical tolerance per 1 ms step: 1e-3 of the largest work per step (about 25 J here),
+    // for the O(dt²) energy error of the semi-implicit integrator.
+    let tol = 1e-3 * worst_power;
+    eprintln!("worst per-step excess {worst_excess} J, tolerance {tol} J, S growth {growth} J, work {work} J");
+    assert!(worst_excess < tol, "ΔS exceeded the supplied work by {worst_excess} J in a step (tolerance {tol} J)");
+    assert!(growth <= work, "S grew by {growth} J, work {work} J");
+}
+
+#[test]
+fn energy_bookkeeping() {
+    let mut sim = simulation(SLIP_RUN);
+    let model = sim.model.clone();
+    let (mut e_in, mut loss) = (0.0, 0.0);
+    while !sim.finished() {
+        sim.step();
+        e_in += sim.wheels.iter().map(|w| w.motor.p_in_w).sum::<f64>() * 0.001;
+        loss += sim.battery.current_a.powi(2) * model.battery.internal_resistance_ohm * 0.001;
+        for w in &sim.wheels {
+            let p = &w.motor;
+            assert!((p.p_in_w - (p.p_m_w + p.p_cu_w + p.p_fe_w)).abs() <= 1e-9 * p.p_in_w.abs().max(1.0));
+        }
+    }
+    assert!((sim.energy_in_j - e_in).abs() <= 1e-9 * e_in.abs(), "{} vs {e_in}", sim.energy_in_j);
+    // The battery delivers the motor input plus its own I²R loss.
+    let batt = sim.battery.energy_delivered_j;
+    assert!((batt - (e_in + loss)).abs() <= 1e-3 * batt.abs(), "{batt} vs {e_in} + {loss}");
+    // SOC fell by the charge drawn.
+    assert!(sim.battery.soc < model.battery.initial_soc);
+}
+
+#[test]
+fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
+    let mut sim = simulation(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        [reference]
+        cycle = "nedc"
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "speed_pi"
+        kp_nm_per_mps = 600.0
+        ki_nm_per_m = 300.0
+        "#,
+    );
+    while !sim.finished() {
+        sim.step();
+        assert!(sim.vx_mps.is_finite());
+    }
+    let s = sim.stats;
+    let rms = (s.speed_error_sq_integral / sim.t_s).sqrt();
+    assert!(rms < 0.3, "rms speed error {rms}");
+    assert!(s.slip_abs_max < 0.1, "max slip {}", s.slip_abs_max);
+    assert!((sim.distance_m() / 11_030.0 - 1.0).abs() < 0.01, "distance {}", sim.distance_m());
+    assert!(s.joint_error_max_m < 1e-6 && s.joint_error_max_rad < 1e-6, "{s:?}");
+    // At the end of the cycle the vehicle is at rest.
+    assert!(sim.vx_mps.abs() < 0.05, "final speed {}", sim.vx_mps);
+}
