@@ -428,3 +428,100 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SimEr
     node.insert(last.to_string(), value);
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file() -> PathBuf {
+        PathBuf::from("test.toml")
+    }
+
+    #[test]
+    fn friction_windows_in_time_and_distance_later_wins() {
+        let cfg: FrictionConfig = match toml::from_str(
+            "mu = 0.8\n[[windows]]\nstart_s = 10.0\nend_s = 20.0\nmu = 0.25\n\
+             [[windows]]\nstart_m = 100.0\nend_m = 150.0\nmu = 0.1\n",
+        ) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        let f = match cfg.compile(&file()) {
+            Ok(f) => f,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(f.mu_at(5.0, 0.0), 0.8);
+        assert_eq!(f.mu_at(10.0, 0.0), 0.25);
+        assert_eq!(f.mu_at(19.999, 0.0), 0.25);
+        assert_eq!(f.mu_at(20.0, 0.0), 0.8);
+        assert_eq!(f.mu_at(5.0, 120.0), 0.1);
+        // Both windows apply: the later one wins.
+        assert_eq!(f.mu_at(15.0, 120.0), 0.1);
+        let bad: FrictionConfig = match toml::from_str("mu = 0.8\n[[windows]]\nstart_s = 1.0\nend_m = 2.0\nmu = 0.1\n") {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        assert!(bad.compile(&file()).is_err());
+    }
+
+    #[test]
+    fn reference_interpolates_and_holds() {
+        let r = match SpeedReference::new(vec![(0.0, 0.0), (10.0, 10.0), (20.0, 10.0)], &file(), "p") {
+            Ok(r) => r,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(r.speed_at(-1.0), 0.0);
+        assert!((r.speed_at(2.5) - 2.5).abs() < 1e-12);
+        assert_eq!(r.speed_at(15.0), 10.0);
+        assert_eq!(r.speed_at(99.0), 10.0);
+        assert_eq!(r.end_s(), 20.0);
+        assert!((r.distance_m() - 150.0).abs() < 1e-12);
+        assert!(SpeedReference::new(vec![(0.0, 0.0), (0.0, 1.0)], &file(), "p").is_err());
+    }
+
+    #[test]
+    fn builtin_cycles_match_their_documented_length() {
+        // cycles/README.md: NEDC 1180 s, 11.03 km, 120 km/h top speed.
+        let nedc = match parse_cycle(BUILTIN_CYCLES[0].1, Path::new("nedc")) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(nedc.end_s(), 1180.0);
+        assert!((nedc.distance_m() / 11_030.0 - 1.0).abs() < 0.005, "{}", nedc.distance_m());
+        assert!((nedc.speed_at(1120.0) * 3.6 - 120.0).abs() < 0.01);
+        for (name, text) in BUILTIN_CYCLES {
+            assert!(parse_cycle(text, Path::new(name)).is_ok(), "{name}");
+        }
+    }
+
+    #[test]
+    fn cycle_rows_are_checked() {
+        let err = |text: &str| match parse_cycle(text, Path::new("c.csv")) {
+            Ok(_) => String::new(),
+            Err(e) => e.to_string(),
+        };
+        assert!(err("t,v\n0,0\n").contains("header"));
+        assert!(err("time_s,speed_mps\n0,0\n1\n").contains("line 3"));
+        assert!(err("time_s,speed_mps\n0,0\n0,1\n").contains("increase"));
+        assert!(err("time_s,speed_mps\n0,-1\n").contains(">= 0"));
+    }
+
+    #[test]
+    fn overrides_set_nested_values() {
+        let mut t: toml::Table = match toml::from_str("a = 1\n[b]\nc = 2\n") {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+        for a in ["a=3", "b.c=0.5", "b.d=\"x\"", "e.f=word"] {
+            if let Err(e) = apply_override(&mut t, a) {
+                panic!("{e}");
+            }
+        }
+        assert_eq!(t["a"].as_integer(), Some(3));
+        assert_eq!(t["b"]["c"].as_float(), Some(0.5));
+        assert_eq!(t["b"]["d"].as_str(), Some("x"));
+        assert_eq!(t["e"]["f"].as_str(), Some("word"));
+        assert!(apply_override(&mut t, "a.x=1").is_err());
+        assert!(apply_override(&mut t, "novalue").is_err());
+    }
+}

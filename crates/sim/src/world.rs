@@ -546,3 +546,43 @@ pub fn settled_wheel_loads_n(model: &VehicleModel, dt_s: f64, seconds: f64, mu: 
     let count = (steps - averaged_from) as f64;
     sum.into_iter().map(|s| s / count).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn preset() -> VehicleModel {
+        let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/three_wheel_ev.urdf");
+        match VehicleModel::load(&urdf, None) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn joint_error_measures_a_displaced_body() {
+        let model = preset();
+        let mut w = VehicleWorld::new(&model, 0.001, PhysicsSettings::default(), 0.0);
+        assert!(w.joint_error(&model).0 < 1e-12);
+        // Move the rear wheel 1 mm off its axle and tilt it by 2 mrad.
+        let rb = &mut w.world.bodies[w.bodies[5]];
+        let mut pose = *rb.position();
+        pose.translation.x += 1e-3;
+        pose.rotation = Rotation::from_axis_angle(Vector::X, 2e-3) * pose.rotation;
+        rb.set_position(pose, false);
+        let (m, rad) = w.joint_error(&model);
+        assert!((m - 1e-3).abs() < 1e-9, "{m}");
+        assert!((rad - 2e-3).abs() < 1e-9, "{rad}");
+    }
+
+    #[test]
+    fn initial_speed_rolls_every_wheel() {
+        let model = preset();
+        let w = VehicleWorld::new(&model, 0.001, PhysicsSettings::default(), 10.0);
+        assert!((w.forward_speed_mps(&model) - 10.0).abs() < 1e-9);
+        for i in 0..3 {
+            let s = w.wheel_state(&model, i);
+            assert!((s.omega_w_radps * 0.27 - 10.0).abs() < 1e-9);
+        }
+    }
+}

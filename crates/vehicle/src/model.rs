@@ -160,8 +160,11 @@ impl VehicleModel {
         let mut wheels = Vec::with_capacity(params.wheels.len());
         for (i, wp) in params.wheels.iter().enumerate() {
             let at = format!("wheels[{}]", i + 1);
-            let wheel = compile_wheel(robot, &links, i + 1, wp, params, &at)
-                .map_err(|e| e.in_file(params_path))?;
+            let files = Files {
+                urdf: urdf_path,
+                params: params_path,
+            };
+            let wheel = compile_wheel(robot, &links, i + 1, wp, params, &at, files)?;
             wheels.push(wheel);
         }
         // Every movable joint must be a wheel's spin or steering joint.
@@ -430,6 +433,13 @@ fn link_model(
     })
 }
 
+/// The two source files, so each error names the one its field is in.
+#[derive(Clone, Copy)]
+struct Files<'a> {
+    urdf: &'a Path,
+    params: &'a Path,
+}
+
 fn compile_wheel(
     robot: &urdf_rs::Robot,
     links: &[LinkModel],
@@ -437,7 +447,10 @@ fn compile_wheel(
     wp: &crate::params::WheelParams,
     params: &VehicleParams,
     at: &str,
-) -> Result<WheelModel, FieldError> {
+    files: Files,
+) -> Result<WheelModel, VehicleError> {
+    let in_params = |e: FieldError| e.in_file(files.params);
+    let in_urdf = |e: FieldError| e.in_file(files.urdf);
     let link_index = links
         .iter()
         .position(|l| l.joint.as_ref().is_some_and(|j| j.name == wp.joint))
@@ -447,25 +460,27 @@ fn compile_wheel(
                 format!("\"{}\"", wp.joint),
                 format!("no such joint in the URDF; joints: {}", joint_names(robot)),
             )
-        })?;
+        })
+        .map_err(in_params)?;
     let link = &links[link_index];
-    let joint = link.joint.as_ref().ok_or_else(|| {
-        FieldError::new(format!("{at}.joint"), &wp.joint, "is the root link")
-    })?;
+    let joint = link
+        .joint
+        .as_ref()
+        .ok_or_else(|| in_params(FieldError::new(format!("{at}.joint"), &wp.joint, "is the root link")))?;
     if joint.kind == JointKind::Fixed {
-        return Err(FieldError::new(
+        return Err(in_params(FieldError::new(
             format!("{at}.joint"),
             format!("\"{}\"", wp.joint),
             "is a fixed joint; a wheel needs a continuous or revolute joint",
-        ));
+        )));
     }
     let axle_cs = link.pose_cs.rotation * joint.axis.into_inner();
     if axle_cs.y < 0.99 {
-        return Err(FieldError::new(
-            format!("{at}.joint"),
-            format!("\"{}\" axis in chassis frame {:?}", wp.joint, axle_cs.as_slice()),
+        return Err(in_urdf(FieldError::new(
+            format!("joint[{}].axis", wp.joint),
+            format!("{:?} (in the chassis frame)", axle_cs.as_slice()),
             "a wheel's spin axis must point to the vehicle's left (+y) at zero steer",
-        ));
+        )));
     }
     if let Some(steer) = &wp.steer_joint {
         let parent_joint = link
@@ -475,11 +490,11 @@ fn compile_wheel(
         match parent_joint {
             Some(j) if matches!(j.kind, JointKind::Steer { .. }) => {}
             _ => {
-                return Err(FieldError::new(
+                return Err(in_params(FieldError::new(
                     format!("{at}.steer_joint"),
                     format!("\"{steer}\""),
                     "must be the revolute joint directly above the wheel's spin joint",
-                ));
+                )));
             }
         }
     }
@@ -497,15 +512,17 @@ fn compile_wheel(
                 "missing",
                 "a wheel link needs a <collision><geometry><cylinder radius=...>: the wheel radius comes from it",
             )
-        })?;
-    crate::error::check_positive(&format!("link[{}].collision.cylinder.radius", link.name), radius_m)?;
+        })
+        .map_err(in_urdf)?;
+    crate::error::check_positive(&format!("link[{}].collision.cylinder.radius", link.name), radius_m)
+        .map_err(in_urdf)?;
     let off_axis = link.com_ls - joint.axis.into_inner() * joint.axis.dot(&link.com_ls);
     if off_axis.norm() > 1e-6 {
-        return Err(FieldError::new(
+        return Err(in_urdf(FieldError::new(
             format!("link[{}].inertial.origin", link.name),
             format!("{:?}", link.com_ls.as_slice()),
             "a wheel's centre of mass must lie on its spin axis",
-        ));
+        )));
     }
     let motor = wp
         .motor
