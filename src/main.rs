@@ -13,7 +13,11 @@ use evsim_vehicle::VehicleModel;
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
-#[command(name = "evsim", version, about = "Headless 3D simulator for multi-motor EVs and their energy management")]
+#[command(
+    name = "evsim",
+    version,
+    about = "Headless 3D simulator for multi-motor EVs and their energy management"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -55,7 +59,10 @@ enum CliError {
     #[error(transparent)]
     Vehicle(#[from] evsim_vehicle::VehicleError),
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 fn main() -> ExitCode {
@@ -130,7 +137,12 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliErro
         println!("{doc:#}");
         return Ok(());
     }
-    println!("vehicle {} ({}, {})", model.name, model.urdf_path.display(), model.params_path.display());
+    println!(
+        "vehicle {} ({}, {})",
+        model.name,
+        model.urdf_path.display(),
+        model.params_path.display()
+    );
     println!("  total mass        {:.3} kg", model.total_mass_kg());
     println!(
         "  COG (chassis)     x {:+.4} m, y {:+.4} m, z {:+.4} m; {:.4} m above ground",
@@ -139,7 +151,9 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliErro
         cog.z,
         model.cog_height_m()
     );
-    println!("  wheel  joint        r [m]   centre (chassis) [m]        motor   G       J_w+G²J_m   Z statics  Z physics [N]");
+    println!(
+        "  wheel  joint        r [m]   centre (chassis) [m]        motor   G       J_w+G²J_m   Z statics  Z physics [N]"
+    );
     for (w, (zs, zp)) in model.wheels.iter().zip(statics.iter().zip(&settled)) {
         println!(
             "  {:<5}  {:<11}  {:.3}   ({:+.3}, {:+.3}, {:+.3})   {:<6}  {:<6.3}  {:>8.4}    {:>8.1}   {:>8.1}",
@@ -159,7 +173,12 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliErro
     Ok(())
 }
 
-fn run_scenario(file: &Path, out: &Path, overrides: &[String], quiet: bool) -> Result<Summary, CliError> {
+fn run_scenario(
+    file: &Path,
+    out: &Path,
+    overrides: &[String],
+    quiet: bool,
+) -> Result<Summary, CliError> {
     let scenario = Scenario::load(file, overrides)?;
     let sim = Simulation::new(&scenario)?;
     std::fs::create_dir_all(out).map_err(|source| CliError::Io {

@@ -30,8 +30,15 @@ fn write(path: &Path, text: &str) {
 /// Asserts failure with exactly one line on stderr that contains every `needle`.
 fn assert_one_line_error(out: &Output, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success; stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "not one line: {stderr}");
+    assert!(
+        !out.status.success(),
+        "expected failure, got success; stderr: {stderr}"
+    );
+    assert_eq!(
+        stderr.trim_end().lines().count(),
+        1,
+        "not one line: {stderr}"
+    );
     assert!(stderr.starts_with("error: "), "{stderr}");
     for n in needles {
         assert!(stderr.contains(n), "`{n}` missing from: {stderr}");
@@ -40,19 +47,39 @@ fn assert_one_line_error(out: &Output, needles: &[&str]) {
 }
 
 /// Copies the preset vehicle into `dir` with `edit` applied to the URDF and parameter text.
-fn vehicle_copy(dir: &Path, edit_urdf: impl Fn(String) -> String, edit_params: impl Fn(String) -> String) -> PathBuf {
-    let read = |p: &str| std::fs::read_to_string(repo().join(p)).unwrap_or_else(|e| panic!("{p}: {e}"));
+fn vehicle_copy(
+    dir: &Path,
+    edit_urdf: impl Fn(String) -> String,
+    edit_params: impl Fn(String) -> String,
+) -> PathBuf {
+    let read =
+        |p: &str| std::fs::read_to_string(repo().join(p)).unwrap_or_else(|e| panic!("{p}: {e}"));
     let urdf = dir.join("car.urdf");
     write(&urdf, &edit_urdf(read("models/three_wheel_ev.urdf")));
-    write(&dir.join("car.toml"), &edit_params(read("models/three_wheel_ev.toml")));
+    write(
+        &dir.join("car.toml"),
+        &edit_params(read("models/three_wheel_ev.toml")),
+    );
     urdf
 }
 
 #[test]
 fn vehicle_report_has_mass_cog_wheels_and_both_static_loads() {
-    let out = evsim(&["vehicle", repo().join("models/three_wheel_ev.urdf").to_str().unwrap_or_default(), "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let out = evsim(&[
+        "vehicle",
+        repo()
+            .join("models/three_wheel_ev.urdf")
+            .to_str()
+            .unwrap_or_default(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
     assert!((v["total_mass_kg"].as_f64().unwrap_or(0.0) - 350.0).abs() < 1e-9);
     assert!((v["cog_height_m"].as_f64().unwrap_or(0.0) - 0.65).abs() < 1e-5);
     let wheels = v["wheels"].as_array().cloned().unwrap_or_default();
@@ -64,7 +91,13 @@ fn vehicle_report_has_mass_cog_wheels_and_both_static_loads() {
         let physics = w["static_load_physics_n"].as_f64().unwrap_or(0.0);
         assert!((physics / statics - 1.0).abs() < 0.01, "{w}");
     }
-    let text = evsim(&["vehicle", repo().join("models/three_wheel_ev.urdf").to_str().unwrap_or_default()]);
+    let text = evsim(&[
+        "vehicle",
+        repo()
+            .join("models/three_wheel_ev.urdf")
+            .to_str()
+            .unwrap_or_default(),
+    ]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("350.000 kg"));
 }
 
@@ -73,25 +106,64 @@ fn run_writes_timeseries_and_summary_that_agree() {
     let dir = scratch("run");
     let out = evsim(&[
         "run",
-        repo().join("scenarios/accelerate.toml").to_str().unwrap_or_default(),
+        repo()
+            .join("scenarios/accelerate.toml")
+            .to_str()
+            .unwrap_or_default(),
         "--out",
         dir.to_str().unwrap_or_default(),
         "--quiet",
         "--set",
         "duration_s=12",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default()).unwrap_or_else(|e| panic!("{e}"));
-    let mut reader = csv::Reader::from_path(dir.join("timeseries.csv")).unwrap_or_else(|e| panic!("{e}"));
-    let header: Vec<String> = reader.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
-    for col in ["t_s", "v_ref_mps", "vx_mps", "ax_mps2", "x_m", "e_wh", "e_batt_wh", "soc", "mu3", "omega_w3_radps", "omega_m3_radps", "lambda3", "fz3_n", "fx3_n", "torque_m3_nm", "k3", "iod3_a", "id3_a", "iq3_a", "p_in3_w", "p_cu3_w", "p_fe3_w"] {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut reader =
+        csv::Reader::from_path(dir.join("timeseries.csv")).unwrap_or_else(|e| panic!("{e}"));
+    let header: Vec<String> = reader
+        .headers()
+        .map(|h| h.iter().map(String::from).collect())
+        .unwrap_or_default();
+    for col in [
+        "t_s",
+        "v_ref_mps",
+        "vx_mps",
+        "ax_mps2",
+        "x_m",
+        "e_wh",
+        "e_batt_wh",
+        "soc",
+        "mu3",
+        "omega_w3_radps",
+        "omega_m3_radps",
+        "lambda3",
+        "fz3_n",
+        "fx3_n",
+        "torque_m3_nm",
+        "k3",
+        "iod3_a",
+        "id3_a",
+        "iq3_a",
+        "p_in3_w",
+        "p_cu3_w",
+        "p_fe3_w",
+    ] {
         assert!(header.iter().any(|h| h == col), "missing column {col}");
     }
     let col = |name: &str| header.iter().position(|h| h == name).unwrap_or(0);
     let rows: Vec<Vec<f64>> = reader
         .records()
-        .map(|r| r.map(|r| r.iter().map(|f| f.parse().unwrap_or(f64::NAN)).collect()).unwrap_or_default())
+        .map(|r| {
+            r.map(|r| r.iter().map(|f| f.parse().unwrap_or(f64::NAN)).collect())
+                .unwrap_or_default()
+        })
         .collect();
     // 0.01 s logging over 12 s, plus the row at t = 0.
     assert_eq!(rows.len(), 1201);
@@ -122,37 +194,84 @@ fn missing_urdf() {
 fn malformed_urdf() {
     let dir = scratch("badxml");
     let urdf = vehicle_copy(&dir, |u| u.replace("</robot>", ""), |p| p);
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.urdf"]);
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &["car.urdf"],
+    );
 }
 
 #[test]
 fn negative_mass() {
     let dir = scratch("mass");
-    let urdf = vehicle_copy(&dir, |u| u.replace("<mass value=\"310.0\"/>", "<mass value=\"-310.0\"/>"), |p| p);
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.urdf", "link[chassis].inertial.mass", "-310"]);
+    let urdf = vehicle_copy(
+        &dir,
+        |u| u.replace("<mass value=\"310.0\"/>", "<mass value=\"-310.0\"/>"),
+        |p| p,
+    );
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &["car.urdf", "link[chassis].inertial.mass", "-310"],
+    );
 }
 
 #[test]
 fn zero_wheel_radius() {
     let dir = scratch("radius");
-    let urdf = vehicle_copy(&dir, |u| u.replacen("radius=\"0.27\"", "radius=\"0\"", 1), |p| p);
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.urdf", "link[wheel_fl].collision.cylinder.radius", "= 0"]);
+    let urdf = vehicle_copy(
+        &dir,
+        |u| u.replacen("radius=\"0.27\"", "radius=\"0\"", 1),
+        |p| p,
+    );
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &[
+            "car.urdf",
+            "link[wheel_fl].collision.cylinder.radius",
+            "= 0",
+        ],
+    );
 }
 
 #[test]
 fn joint_that_does_not_exist() {
     let dir = scratch("joint");
-    let urdf = vehicle_copy(&dir, |u| u, |p| p.replace("joint = \"spin_rear\"", "joint = \"spin_back\""));
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.toml", "wheels[3].joint", "spin_back", "no such joint"]);
+    let urdf = vehicle_copy(
+        &dir,
+        |u| u,
+        |p| p.replace("joint = \"spin_rear\"", "joint = \"spin_back\""),
+    );
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &["car.toml", "wheels[3].joint", "spin_back", "no such joint"],
+    );
 }
 
 #[test]
 fn unknown_field_and_bad_value_in_params() {
     let dir = scratch("params");
-    let urdf = vehicle_copy(&dir, |u| u, |p| p.replace("capacity_ah = 60.0", "capacity_ah = 60.0\ncapacity_wh = 1.0"));
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.toml", "capacity_wh", "line"]);
-    let urdf = vehicle_copy(&dir, |u| u, |p| p.replace("r_a_ohm = 0.082", "r_a_ohm = -0.082"));
-    assert_one_line_error(&evsim(&["vehicle", urdf.to_str().unwrap_or_default()]), &["car.toml", "motors.rear.r_a_ohm", "-0.082"]);
+    let urdf = vehicle_copy(
+        &dir,
+        |u| u,
+        |p| {
+            p.replace(
+                "capacity_ah = 60.0",
+                "capacity_ah = 60.0\ncapacity_wh = 1.0",
+            )
+        },
+    );
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &["car.toml", "capacity_wh", "line"],
+    );
+    let urdf = vehicle_copy(
+        &dir,
+        |u| u,
+        |p| p.replace("r_a_ohm = 0.082", "r_a_ohm = -0.082"),
+    );
+    assert_one_line_error(
+        &evsim(&["vehicle", urdf.to_str().unwrap_or_default()]),
+        &["car.toml", "motors.rear.r_a_ohm", "-0.082"],
+    );
 }
 
 #[test]
@@ -162,20 +281,55 @@ fn scenario_errors() {
     let vehicle = repo().join("models/three_wheel_ev.urdf");
     let run = |text: &str| {
         let file = dir.join("s.toml");
-        write(&file, &text.replace("VEHICLE", vehicle.to_str().unwrap_or_default()));
-        evsim(&["run", file.to_str().unwrap_or_default(), "--out", out_dir.to_str().unwrap_or_default(), "--quiet"])
+        write(
+            &file,
+            &text.replace("VEHICLE", vehicle.to_str().unwrap_or_default()),
+        );
+        evsim(&[
+            "run",
+            file.to_str().unwrap_or_default(),
+            "--out",
+            out_dir.to_str().unwrap_or_default(),
+            "--quiet",
+        ])
     };
     let good = "vehicle = \"VEHICLE\"\nduration_s = 0.1\n[reference]\npoints = [[0.0, 0.0]]\n[friction]\nmu = 0.8\n[controller]\nkind = \"coast\"\n";
     assert!(run(good).status.success());
-    assert_one_line_error(&run(&good.replace("mu = 0.8", "mu = 0.8\nmux = 1")), &["s.toml", "mux"]);
-    assert_one_line_error(&run(&good.replace("duration_s = 0.1", "duration_s = -1")), &["s.toml", "duration_s", "-1"]);
-    assert_one_line_error(&run(&good.replace("\"coast\"", "\"warp\"")), &["s.toml", "warp"]);
-    assert_one_line_error(&run(&good.replace("points = [[0.0, 0.0]]", "cycle = \"nedx\"")), &["s.toml", "reference.cycle", "nedx", "nedc"]);
+    assert_one_line_error(
+        &run(&good.replace("mu = 0.8", "mu = 0.8\nmux = 1")),
+        &["s.toml", "mux"],
+    );
+    assert_one_line_error(
+        &run(&good.replace("duration_s = 0.1", "duration_s = -1")),
+        &["s.toml", "duration_s", "-1"],
+    );
+    assert_one_line_error(
+        &run(&good.replace("\"coast\"", "\"warp\"")),
+        &["s.toml", "warp"],
+    );
+    assert_one_line_error(
+        &run(&good.replace("points = [[0.0, 0.0]]", "cycle = \"nedx\"")),
+        &["s.toml", "reference.cycle", "nedx", "nedc"],
+    );
     // A cycle file with a bad row names the file and the line.
     write(&dir.join("bad.csv"), "time_s,speed_mps\n0,0\n1,abc\n");
-    assert_one_line_error(&run(&good.replace("points = [[0.0, 0.0]]", "cycle = \"bad.csv\"")), &["bad.csv", "line 3", "speed_mps"]);
+    assert_one_line_error(
+        &run(&good.replace("points = [[0.0, 0.0]]", "cycle = \"bad.csv\"")),
+        &["bad.csv", "line 3", "speed_mps"],
+    );
     let file = dir.join("s.toml");
-    write(&file, &good.replace("VEHICLE", vehicle.to_str().unwrap_or_default()));
-    let out = evsim(&["run", file.to_str().unwrap_or_default(), "--out", out_dir.to_str().unwrap_or_default(), "--quiet", "--set", "nokey"]);
+    write(
+        &file,
+        &good.replace("VEHICLE", vehicle.to_str().unwrap_or_default()),
+    );
+    let out = evsim(&[
+        "run",
+        file.to_str().unwrap_or_default(),
+        "--out",
+        out_dir.to_str().unwrap_or_default(),
+        "--quiet",
+        "--set",
+        "nokey",
+    ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
 }

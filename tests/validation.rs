@@ -34,10 +34,16 @@ fn simulation(text: &str) -> Simulation {
 fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulation {
     let file = repo().join("tests/inline.toml");
     let s = Scenario::from_str_at(text, Path::new(&file), &[]).unwrap_or_else(|e| panic!("{e}"));
-    let mut model = VehicleModel::load(&s.urdf, s.params.as_deref()).unwrap_or_else(|e| panic!("{e}"));
+    let mut model =
+        VehicleModel::load(&s.urdf, s.params.as_deref()).unwrap_or_else(|e| panic!("{e}"));
     edit(&mut model);
     let sc = &s.scenario;
-    let world = VehicleWorld::new(&model, sc.control_period_s, sc.physics, sc.initial_speed_mps);
+    let world = VehicleWorld::new(
+        &model,
+        sc.control_period_s,
+        sc.physics,
+        sc.initial_speed_mps,
+    );
     Simulation::from_parts(
         model,
         world,
@@ -60,7 +66,10 @@ fn settled_static_loads_match_statics_within_1_percent() {
     let z = settled_wheel_loads_n(&preset(), 0.001, 3.0, 0.807);
     let (front, rear) = a1_a2(0.0);
     for (zi, expected) in z.iter().zip([front, front, rear]) {
-        assert!((zi / expected - 1.0).abs() < 0.01, "{z:?} vs {front}, {rear}");
+        assert!(
+            (zi / expected - 1.0).abs() < 0.01,
+            "{z:?} vs {front}, {rear}"
+        );
     }
 }
 
@@ -104,7 +113,10 @@ fn steady_acceleration_load_transfer_matches_a1_a2_within_3_percent() {
     // The transfer itself is visible (about 130 N per front wheel), not just the static share.
     assert!(front0 - z[0] > 100.0 && z[2] - rear0 > 200.0, "{z:?}");
     for (zi, expected) in z.iter().zip([front, front, rear]) {
-        assert!((zi / expected - 1.0).abs() < 0.03, "{z:?} vs a1/a2 {front}, {rear} at a = {a}");
+        assert!(
+            (zi / expected - 1.0).abs() < 0.03,
+            "{z:?} vs a1/a2 {front}, {rear} at a = {a}"
+        );
     }
 }
 
@@ -125,20 +137,30 @@ fn coast_down_on_aerodynamic_drag_matches_closed_form_within_1_percent() {
         "#,
     );
     // m_eff dv/dt = −c v², m_eff = m + Σ (J_w + G² J_m)/r²  ⇒  v(t) = v0 / (1 + c v0 t / m_eff).
-    let c = 0.5 * model.aero.air_density_kgpm3 * model.aero.drag_coefficient * model.aero.frontal_area_m2;
+    let c = 0.5
+        * model.aero.air_density_kgpm3
+        * model.aero.drag_coefficient
+        * model.aero.frontal_area_m2;
     let jw = [0.6847, 0.6847, 1.055];
     let jm = [0.060, 0.060, 0.096];
     let g = [1.0, 1.0, 5.033];
-    let rotating: f64 = (0..3).map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27)).sum();
+    let rotating: f64 = (0..3)
+        .map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27))
+        .sum();
     let m_eff = M + rotating;
     let v0 = 30.0;
     let mut checked = 0;
     while !sim.finished() {
         sim.step();
-        if sim.steps % 5000 == 0 {
+        if sim.steps.is_multiple_of(5000) {
             let expected = v0 / (1.0 + c * v0 * sim.t_s / m_eff);
             let rel = sim.vx_mps / expected - 1.0;
-            assert!(rel.abs() < 0.01, "t = {} s: v = {} vs {expected}", sim.t_s, sim.vx_mps);
+            assert!(
+                rel.abs() < 0.01,
+                "t = {} s: v = {} vs {expected}",
+                sim.t_s,
+                sim.vx_mps
+            );
             // Without the rotating inertia the closed form would be off by more than the tolerance.
             let without = v0 / (1.0 + c * v0 * sim.t_s / M);
             assert!(sim.t_s < 10.0 || (sim.vx_mps / without - 1.0).abs() > 0.02);
@@ -165,7 +187,11 @@ fn no_creep_at_rest() {
     while !sim.finished() {
         sim.step();
     }
-    assert!(sim.distance_m().abs() < 1e-4, "moved {} m", sim.distance_m());
+    assert!(
+        sim.distance_m().abs() < 1e-4,
+        "moved {} m",
+        sim.distance_m()
+    );
     assert!(sim.vx_mps.abs() < 1e-5, "v = {}", sim.vx_mps);
 }
 
@@ -200,7 +226,8 @@ fn storage_function_never_grows_faster_than_the_motor_power() {
     sim.step();
     let mechanical = |sim: &Simulation| {
         let contacts: Vec<_> = sim.wheels.iter().map(|w| w.contact).collect();
-        sim.world.mechanical_energy_j(&sim.model) + sim.world.tyre_spring_energy_j(&sim.model, &contacts)
+        sim.world.mechanical_energy_j(&sim.model)
+            + sim.world.tyre_spring_energy_j(&sim.model, &contacts)
     };
     let patch = |sim: &Simulation, states: &[evsim_tyre::TransientSlip]| -> f64 {
         states
@@ -223,19 +250,33 @@ fn storage_function_never_grows_faster_than_the_motor_power() {
             .zip(&omega_before)
             .map(|(w, before)| w.motor.torque_nm * 0.5 * (before + w.omega_m_radps) * 0.001)
             .sum();
-        let ds = mechanical(&sim) - m_before + patch(&sim, sim.world.tyre_states()) - patch(&sim, &u_before);
+        let ds = mechanical(&sim) - m_before + patch(&sim, sim.world.tyre_states())
+            - patch(&sim, &u_before);
         worst_excess = worst_excess.max(ds - dw);
         worst_power = worst_power.max(dw.abs());
         work += dw;
         growth += ds;
-        max_slip = max_slip.max(sim.wheels.iter().map(|w| w.contact.forces.slip_ratio.abs()).fold(0.0, f64::max));
+        max_slip = max_slip.max(
+            sim.wheels
+                .iter()
+                .map(|w| w.contact.forces.slip_ratio.abs())
+                .fold(0.0, f64::max),
+        );
     }
-    assert!(max_slip > 0.5, "the run must include real wheel slip (max {max_slip})");
+    assert!(
+        max_slip > 0.5,
+        "the run must include real wheel slip (max {max_slip})"
+    );
     // Numerical tolerance per 1 ms step: 1e-3 of the largest work per step (about 25 J here),
     // for the O(dt²) energy error of the semi-implicit integrator.
     let tol = 1e-3 * worst_power;
-    eprintln!("worst per-step excess {worst_excess} J, tolerance {tol} J, S growth {growth} J, work {work} J");
-    assert!(worst_excess < tol, "ΔS exceeded the supplied work by {worst_excess} J in a step (tolerance {tol} J)");
+    eprintln!(
+        "worst per-step excess {worst_excess} J, tolerance {tol} J, S growth {growth} J, work {work} J"
+    );
+    assert!(
+        worst_excess < tol,
+        "ΔS exceeded the supplied work by {worst_excess} J in a step (tolerance {tol} J)"
+    );
     assert!(growth <= work, "S grew by {growth} J, work {work} J");
 }
 
@@ -250,13 +291,23 @@ fn energy_bookkeeping() {
         loss += sim.battery.current_a.powi(2) * model.battery.internal_resistance_ohm * 0.001;
         for w in &sim.wheels {
             let p = &w.motor;
-            assert!((p.p_in_w - (p.p_m_w + p.p_cu_w + p.p_fe_w)).abs() <= 1e-9 * p.p_in_w.abs().max(1.0));
+            assert!(
+                (p.p_in_w - (p.p_m_w + p.p_cu_w + p.p_fe_w)).abs()
+                    <= 1e-9 * p.p_in_w.abs().max(1.0)
+            );
         }
     }
-    assert!((sim.energy_in_j - e_in).abs() <= 1e-9 * e_in.abs(), "{} vs {e_in}", sim.energy_in_j);
+    assert!(
+        (sim.energy_in_j - e_in).abs() <= 1e-9 * e_in.abs(),
+        "{} vs {e_in}",
+        sim.energy_in_j
+    );
     // The battery delivers the motor input plus its own I²R loss.
     let batt = sim.battery.energy_delivered_j;
-    assert!((batt - (e_in + loss)).abs() <= 1e-3 * batt.abs(), "{batt} vs {e_in} + {loss}");
+    assert!(
+        (batt - (e_in + loss)).abs() <= 1e-3 * batt.abs(),
+        "{batt} vs {e_in} + {loss}"
+    );
     // SOC fell by the charge drawn.
     assert!(sim.battery.soc < model.battery.initial_soc);
 }
@@ -284,8 +335,15 @@ fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
     let rms = (s.speed_error_sq_integral / sim.t_s).sqrt();
     assert!(rms < 0.3, "rms speed error {rms}");
     assert!(s.slip_abs_max < 0.1, "max slip {}", s.slip_abs_max);
-    assert!((sim.distance_m() / 11_030.0 - 1.0).abs() < 0.01, "distance {}", sim.distance_m());
-    assert!(s.joint_error_max_m < 1e-6 && s.joint_error_max_rad < 1e-6, "{s:?}");
+    assert!(
+        (sim.distance_m() / 11_030.0 - 1.0).abs() < 0.01,
+        "distance {}",
+        sim.distance_m()
+    );
+    assert!(
+        s.joint_error_max_m < 1e-6 && s.joint_error_max_rad < 1e-6,
+        "{s:?}"
+    );
     // At the end of the cycle the vehicle is at rest.
     assert!(sim.vx_mps.abs() < 0.05, "final speed {}", sim.vx_mps);
 }

@@ -46,7 +46,12 @@ impl ControllerConfig {
                 ("controller.ki_nm_per_m", ki_nm_per_m),
             ] {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(SimError::invalid(file, field, v, "must be a finite number >= 0"));
+                    return Err(SimError::invalid(
+                        file,
+                        field,
+                        v,
+                        "must be a finite number >= 0",
+                    ));
                 }
             }
         }
@@ -163,7 +168,11 @@ mod tests {
         let mut out = [MotorCommand::default(); 3];
         c.command(&obs, &mut out);
         // 100 N m at the wheels in total, a third each; the geared motor supplies 1/G of it.
-        let wheel: Vec<f64> = out.iter().zip(obs.gear_ratio).map(|(c, g)| c.torque_nm * g).collect();
+        let wheel: Vec<f64> = out
+            .iter()
+            .zip(obs.gear_ratio)
+            .map(|(c, g)| c.torque_nm * g)
+            .collect();
         for w in wheel {
             assert!((w - 100.0 / 3.0).abs() < 1e-12);
         }

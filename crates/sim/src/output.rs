@@ -1,7 +1,7 @@
 //! Output of a run: `timeseries.csv` (one row every `log_every_s`) and `summary.json`.
 
-use std::fs::File;
 use std::fmt::Write as _;
+use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
@@ -30,14 +30,26 @@ const WHEEL_COLUMNS: [&str; 14] = [
 
 /// Vehicle-level columns.
 const VEHICLE_COLUMNS: [&str; 9] = [
-    "t_s", "v_ref_mps", "vx_mps", "ax_mps2", "x_m", "e_wh", "e_batt_wh", "soc", "pitch_rad",
+    "t_s",
+    "v_ref_mps",
+    "vx_mps",
+    "ax_mps2",
+    "x_m",
+    "e_wh",
+    "e_batt_wh",
+    "soc",
+    "pitch_rad",
 ];
 
 /// The column names for a vehicle with `wheels` wheels.
 pub fn columns(wheels: usize) -> Vec<String> {
     let mut out: Vec<String> = VEHICLE_COLUMNS.iter().map(|c| c.to_string()).collect();
     for i in 1..=wheels {
-        out.extend(WHEEL_COLUMNS.iter().map(|c| c.replace("{i}", &i.to_string())));
+        out.extend(
+            WHEEL_COLUMNS
+                .iter()
+                .map(|c| c.replace("{i}", &i.to_string())),
+        );
     }
     out
 }
@@ -60,10 +72,12 @@ impl TimeSeriesWriter {
         })?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         let header = columns(wheels);
-        writer.write_record(&header).map_err(|source| SimError::Csv {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        writer
+            .write_record(&header)
+            .map_err(|source| SimError::Csv {
+                file: path.to_path_buf(),
+                source,
+            })?;
         Ok(Self {
             path: path.to_path_buf(),
             writer,
@@ -184,14 +198,26 @@ impl Summary {
             distance_m: sim.distance_m(),
             duration_s: sim.t_s,
             steps: sim.steps,
-            mean_abs_slip: if s.slip_count > 0 { s.slip_abs_sum / s.slip_count as f64 } else { 0.0 },
+            mean_abs_slip: if s.slip_count > 0 {
+                s.slip_abs_sum / s.slip_count as f64
+            } else {
+                0.0
+            },
             max_abs_slip: s.slip_abs_max,
-            rms_speed_error_mps: if sim.t_s > 0.0 { (s.speed_error_sq_integral / sim.t_s).sqrt() } else { 0.0 },
+            rms_speed_error_mps: if sim.t_s > 0.0 {
+                (s.speed_error_sq_integral / sim.t_s).sqrt()
+            } else {
+                0.0
+            },
             max_joint_error_m: s.joint_error_max_m,
             max_joint_error_rad: s.joint_error_max_rad,
             battery_power_limited: s.battery_power_limited,
             wall_time_s,
-            real_time_factor: if wall_time_s > 0.0 { sim.t_s / wall_time_s } else { f64::INFINITY },
+            real_time_factor: if wall_time_s > 0.0 {
+                sim.t_s / wall_time_s
+            } else {
+                f64::INFINITY
+            },
         }
     }
 

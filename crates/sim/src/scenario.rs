@@ -132,7 +132,12 @@ impl FrictionConfig {
             if mu.is_finite() && mu >= 0.0 {
                 Ok(())
             } else {
-                Err(SimError::invalid(file, field, mu, "must be a finite number >= 0"))
+                Err(SimError::invalid(
+                    file,
+                    field,
+                    mu,
+                    "must be a finite number >= 0",
+                ))
             }
         };
         check_mu("friction.mu", self.mu)?;
@@ -156,7 +161,12 @@ impl FrictionConfig {
                 Span::Time(a, b) | Span::Distance(a, b) => (a, b),
             };
             if !(a.is_finite() && b.is_finite() && a < b) {
-                return Err(SimError::invalid(file, at, format!("[{a}, {b})"), "needs start < end"));
+                return Err(SimError::invalid(
+                    file,
+                    at,
+                    format!("[{a}, {b})"),
+                    "needs start < end",
+                ));
             }
             windows.push((span, w.mu));
         }
@@ -177,11 +187,21 @@ impl SpeedReference {
     /// From points strictly increasing in time; `source` names the origin in errors.
     pub fn new(points: Vec<(f64, f64)>, source: &Path, field: &str) -> Result<Self, SimError> {
         if points.is_empty() {
-            return Err(SimError::invalid(source, field, "[]", "needs at least one point"));
+            return Err(SimError::invalid(
+                source,
+                field,
+                "[]",
+                "needs at least one point",
+            ));
         }
         for (i, (t, v)) in points.iter().enumerate() {
             if !(t.is_finite() && v.is_finite()) {
-                return Err(SimError::invalid(source, format!("{field}[{}]", i + 1), format!("({t}, {v})"), "not finite"));
+                return Err(SimError::invalid(
+                    source,
+                    format!("{field}[{}]", i + 1),
+                    format!("({t}, {v})"),
+                    "not finite",
+                ));
             }
             if i > 0 && *t <= points[i - 1].0 {
                 return Err(SimError::invalid(
@@ -235,12 +255,18 @@ pub const BUILTIN_CYCLES: [(&str, &str); 6] = [
 
 /// Parses a `time_s,speed_mps` CSV; `file` names it in errors.
 pub fn parse_cycle(text: &str, file: &Path) -> Result<SpeedReference, SimError> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let header = lines.next().map(|(_, l)| l.trim().replace(' ', ""));
     if header.as_deref() != Some("time_s,speed_mps") {
         return Err(SimError::Parse {
             file: file.to_path_buf(),
-            message: format!("line 1: header must be `time_s,speed_mps`, found `{}`", header.unwrap_or_default()),
+            message: format!(
+                "line 1: header must be `time_s,speed_mps`, found `{}`",
+                header.unwrap_or_default()
+            ),
         });
     }
     let mut points = Vec::new();
@@ -288,10 +314,17 @@ impl ReferenceConfig {
                             file,
                             "reference.cycle",
                             format!("\"{name}\""),
-                            format!("neither a built-in cycle ({}) nor a file ({} not found)", names.join(", "), path.display()),
+                            format!(
+                                "neither a built-in cycle ({}) nor a file ({} not found)",
+                                names.join(", "),
+                                path.display()
+                            ),
                         )
                     } else {
-                        SimError::Io { file: path.clone(), source }
+                        SimError::Io {
+                            file: path.clone(),
+                            source,
+                        }
                     }
                 })?;
                 parse_cycle(&text, &path)
@@ -338,22 +371,29 @@ impl Scenario {
     }
 
     /// Parses scenario text as if read from `file` (paths resolve against its folder).
-    pub fn from_str_at(text: &str, file: &Path, overrides: &[String]) -> Result<ResolvedScenario, SimError> {
+    pub fn from_str_at(
+        text: &str,
+        file: &Path,
+        overrides: &[String],
+    ) -> Result<ResolvedScenario, SimError> {
         let parse_err = |message: String| SimError::Parse {
             file: file.to_path_buf(),
             message,
         };
         let scenario: Scenario = if overrides.is_empty() {
-            toml::from_str(text).map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?
+            toml::from_str(text)
+                .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?
         } else {
-            let mut table: toml::Table =
-                toml::from_str(text).map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?;
+            let mut table: toml::Table = toml::from_str(text)
+                .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?;
             for assignment in overrides {
                 apply_override(&mut table, assignment)?;
             }
             toml::Value::Table(table)
                 .try_into()
-                .map_err(|e: toml::de::Error| parse_err(format!("after --set: {}", e.message().replace('\n', " "))))?
+                .map_err(|e: toml::de::Error| {
+                    parse_err(format!("after --set: {}", e.message().replace('\n', " ")))
+                })?
         };
         scenario.resolve(file)
     }
@@ -364,22 +404,47 @@ impl Scenario {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(SimError::invalid(file, field, v, "must be a finite number > 0"))
+                Err(SimError::invalid(
+                    file,
+                    field,
+                    v,
+                    "must be a finite number > 0",
+                ))
             }
         };
         positive("control_period_s", self.control_period_s)?;
         positive("log_every_s", self.log_every_s)?;
         if self.log_every_s < self.control_period_s {
-            return Err(SimError::invalid(file, "log_every_s", self.log_every_s, "must be >= control_period_s"));
+            return Err(SimError::invalid(
+                file,
+                "log_every_s",
+                self.log_every_s,
+                "must be >= control_period_s",
+            ));
         }
         if !(self.payload_kg.is_finite() && self.payload_kg >= 0.0) {
-            return Err(SimError::invalid(file, "payload_kg", self.payload_kg, "must be a finite number >= 0"));
+            return Err(SimError::invalid(
+                file,
+                "payload_kg",
+                self.payload_kg,
+                "must be a finite number >= 0",
+            ));
         }
         if !self.initial_speed_mps.is_finite() {
-            return Err(SimError::invalid(file, "initial_speed_mps", self.initial_speed_mps, "not finite"));
+            return Err(SimError::invalid(
+                file,
+                "initial_speed_mps",
+                self.initial_speed_mps,
+                "not finite",
+            ));
         }
         if self.physics.substeps == 0 {
-            return Err(SimError::invalid(file, "physics.substeps", 0, "must be >= 1"));
+            return Err(SimError::invalid(
+                file,
+                "physics.substeps",
+                0,
+                "must be >= 1",
+            ));
         }
         self.controller.validate(file)?;
         let reference = self.reference.compile(file, dir)?;
@@ -409,14 +474,19 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SimEr
         assignment: assignment.to_string(),
         reason: reason.to_string(),
     };
-    let (key, raw) = assignment.split_once('=').ok_or_else(|| err("expected key=value"))?;
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| err("expected key=value"))?;
     let key = key.trim();
     let value = toml::from_str::<toml::Table>(&format!("v = {}", raw.trim()))
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.trim().to_string()));
     let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().filter(|k| !k.is_empty()).ok_or_else(|| err("empty key"))?;
+    let last = parts
+        .pop()
+        .filter(|k| !k.is_empty())
+        .ok_or_else(|| err("empty key"))?;
     let mut node = table;
     for part in parts {
         node = node
@@ -457,19 +527,21 @@ mod tests {
         assert_eq!(f.mu_at(5.0, 120.0), 0.1);
         // Both windows apply: the later one wins.
         assert_eq!(f.mu_at(15.0, 120.0), 0.1);
-        let bad: FrictionConfig = match toml::from_str("mu = 0.8\n[[windows]]\nstart_s = 1.0\nend_m = 2.0\nmu = 0.1\n") {
-            Ok(c) => c,
-            Err(e) => panic!("{e}"),
-        };
+        let bad: FrictionConfig =
+            match toml::from_str("mu = 0.8\n[[windows]]\nstart_s = 1.0\nend_m = 2.0\nmu = 0.1\n") {
+                Ok(c) => c,
+                Err(e) => panic!("{e}"),
+            };
         assert!(bad.compile(&file()).is_err());
     }
 
     #[test]
     fn reference_interpolates_and_holds() {
-        let r = match SpeedReference::new(vec![(0.0, 0.0), (10.0, 10.0), (20.0, 10.0)], &file(), "p") {
-            Ok(r) => r,
-            Err(e) => panic!("{e}"),
-        };
+        let r =
+            match SpeedReference::new(vec![(0.0, 0.0), (10.0, 10.0), (20.0, 10.0)], &file(), "p") {
+                Ok(r) => r,
+                Err(e) => panic!("{e}"),
+            };
         assert_eq!(r.speed_at(-1.0), 0.0);
         assert!((r.speed_at(2.5) - 2.5).abs() < 1e-12);
         assert_eq!(r.speed_at(15.0), 10.0);
@@ -487,7 +559,11 @@ mod tests {
             Err(e) => panic!("{e}"),
         };
         assert_eq!(nedc.end_s(), 1180.0);
-        assert!((nedc.distance_m() / 11_030.0 - 1.0).abs() < 0.005, "{}", nedc.distance_m());
+        assert!(
+            (nedc.distance_m() / 11_030.0 - 1.0).abs() < 0.005,
+            "{}",
+            nedc.distance_m()
+        );
         assert!((nedc.speed_at(1120.0) * 3.6 - 120.0).abs() < 0.01);
         for (name, text) in BUILTIN_CYCLES {
             assert!(parse_cycle(text, Path::new(name)).is_ok(), "{name}");

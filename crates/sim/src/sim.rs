@@ -112,7 +112,9 @@ impl Simulation {
         friction: FrictionSchedule,
         duration_s: f64,
     ) -> Self {
-        let driven: Vec<usize> = (0..model.wheels.len()).filter(|i| model.wheels[*i].motor.is_some()).collect();
+        let driven: Vec<usize> = (0..model.wheels.len())
+            .filter(|i| model.wheels[*i].motor.is_some())
+            .collect();
         let gear = driven.iter().map(|i| model.wheels[*i].gear_ratio).collect();
         let n = model.wheels.len();
         let battery = BatteryState::new(&model.battery);
@@ -205,10 +207,16 @@ impl Simulation {
             self.wheels[i].command = cmd;
         }
         for i in 0..self.model.wheels.len() {
-            self.mu[i] = self.friction.mu_at(self.t_s, self.wheels[i].contact.contact_x_ws_m);
+            self.mu[i] = self
+                .friction
+                .mu_at(self.t_s, self.wheels[i].contact.contact_x_ws_m);
         }
-        self.world
-            .step(&self.model, &self.wheel_torque, &self.mu, &mut self.contacts);
+        self.world.step(
+            &self.model,
+            &self.wheel_torque,
+            &self.mu,
+            &mut self.contacts,
+        );
 
         self.energy_in_j += p_in_w * dt;
         battery::step(&self.model.battery, &mut self.battery, p_in_w, dt);
@@ -220,7 +228,12 @@ impl Simulation {
         self.ax_mps2 = (vx - self.vx_mps) / dt;
         self.vx_mps = vx;
         self.measure_wheels();
-        for ((sample, contact), wheel) in self.wheels.iter_mut().zip(&self.contacts).zip(&self.model.wheels) {
+        for ((sample, contact), wheel) in self
+            .wheels
+            .iter_mut()
+            .zip(&self.contacts)
+            .zip(&self.model.wheels)
+        {
             sample.contact = *contact;
             // Below 1 m/s the slip ratio of eq. (6) is dominated by ε: not counted.
             let speed = sample

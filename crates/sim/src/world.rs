@@ -181,7 +181,7 @@ impl VehicleWorld {
             let axis = to_glam(&joint.axis.into_inner());
             let align = align_x(axis);
             let mut frame1 = pose_of(&joint.origin);
-            frame1.rotation = frame1.rotation * align;
+            frame1.rotation *= align;
             let frame2 = Pose::from_rotation(align);
             let mask = match joint.kind {
                 JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
@@ -244,17 +244,36 @@ impl VehicleWorld {
         for (i, h) in self.bodies.iter().enumerate() {
             let rb = &mut self.world.bodies[*h];
             rb.set_linvel(v, true);
-            let spin = model.wheels.iter().find(|w| w.link == i).map_or(Vector::ZERO, |w| {
-                rb.rotation() * to_glam(&w.axle_ls.into_inner()) * (speed_mps / w.radius_m)
-            });
+            let spin = model
+                .wheels
+                .iter()
+                .find(|w| w.link == i)
+                .map_or(Vector::ZERO, |w| {
+                    rb.rotation() * to_glam(&w.axle_ls.into_inner()) * (speed_mps / w.radius_m)
+                });
             rb.set_angvel(spin, true);
         }
-        if let Some(link) = self.world.multibody_joints.rigid_body_link(self.bodies[0]).copied()
-            && let Some(mb) = self.world.multibody_joints.get_multibody_mut(link.multibody)
+        if let Some(link) = self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[0])
+            .copied()
+            && let Some(mb) = self
+                .world
+                .multibody_joints
+                .get_multibody_mut(link.multibody)
         {
             let ids: Vec<(usize, usize)> = mb
                 .links()
-                .map(|l| (l.assembly_id(), self.bodies.iter().position(|b| *b == l.rigid_body_handle()).unwrap_or(0)))
+                .map(|l| {
+                    (
+                        l.assembly_id(),
+                        self.bodies
+                            .iter()
+                            .position(|b| *b == l.rigid_body_handle())
+                            .unwrap_or(0),
+                    )
+                })
                 .collect();
             let mut gv = mb.generalized_velocity_mut();
             gv.fill(0.0);
@@ -296,7 +315,9 @@ impl VehicleWorld {
     /// Chassis forward speed (COG velocity along the chassis x axis in the road plane), m/s.
     pub fn forward_speed_mps(&self, model: &VehicleModel) -> f64 {
         let chassis = &self.world.bodies[self.bodies[0]];
-        let heading = (chassis.rotation() * Vector::X).with_z(0.0).normalize_or_zero();
+        let heading = (chassis.rotation() * Vector::X)
+            .with_z(0.0)
+            .normalize_or_zero();
         self.cog_velocity(model).dot(heading)
     }
 
@@ -411,11 +432,17 @@ impl VehicleWorld {
             contact.contact_x_ws_m = point.x;
         } else {
             // Airborne: the contact patch relaxes.
-            self.tyres[i].step(&w.tyre, mu, 0.0, ContactKinematics {
-                wheel_surface_speed_mps: w.radius_m * f.omega_w,
-                vx_mps: 0.0,
-                vy_mps: 0.0,
-            }, dt);
+            self.tyres[i].step(
+                &w.tyre,
+                mu,
+                0.0,
+                ContactKinematics {
+                    wheel_surface_speed_mps: w.radius_m * f.omega_w,
+                    vx_mps: 0.0,
+                    vy_mps: 0.0,
+                },
+                dt,
+            );
         }
         // Motor torque G T_m on the wheel, its reaction on the carrier (so the body pitches).
         let torque = f.axle * wheel_torque_nm;
@@ -552,7 +579,8 @@ mod tests {
     use super::*;
 
     fn preset() -> VehicleModel {
-        let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/three_wheel_ev.urdf");
+        let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/three_wheel_ev.urdf");
         match VehicleModel::load(&urdf, None) {
             Ok(m) => m,
             Err(e) => panic!("{e}"),

@@ -485,18 +485,35 @@ mod stored_energy_tests {
     #[test]
     fn stored_energy_is_the_spring_energy_in_the_linear_range() {
         let p = TyreParams::new(
-            MagicFormula::Pacejka { b: 10.0, c: 1.9, e: 0.97 },
-            MagicFormula::Pacejka { b: 10.0, c: 1.3, e: 0.97 },
+            MagicFormula::Pacejka {
+                b: 10.0,
+                c: 1.9,
+                e: 0.97,
+            },
+            MagicFormula::Pacejka {
+                b: 10.0,
+                c: 1.3,
+                e: 0.97,
+            },
         );
         let (mu, z) = (0.8, 1000.0);
-        let u = TransientSlip { deflection_x_m: 1e-4, deflection_y_m: 0.0 };
+        let u = TransientSlip {
+            deflection_x_m: 1e-4,
+            deflection_y_m: 0.0,
+        };
         // F ≈ μZ B C u/σ is a spring of stiffness μZ B C / σ: Φ = ½ k u².
         let k = mu * z * 19.0 / p.relaxation_length_x_m;
         let expected = 0.5 * k * 1e-8;
         assert!((u.stored_energy_j(&p, mu, z) / expected - 1.0).abs() < 1e-3);
         // Non-negative and even in the deflection.
-        let v = TransientSlip { deflection_x_m: -0.1, deflection_y_m: 0.05 };
-        let w = TransientSlip { deflection_x_m: 0.1, deflection_y_m: -0.05 };
+        let v = TransientSlip {
+            deflection_x_m: -0.1,
+            deflection_y_m: 0.05,
+        };
+        let w = TransientSlip {
+            deflection_x_m: 0.1,
+            deflection_y_m: -0.05,
+        };
         assert!(v.stored_energy_j(&p, mu, z) > 0.0);
         assert!((v.stored_energy_j(&p, mu, z) - w.stored_energy_j(&p, mu, z)).abs() < 1e-9);
     }

@@ -57,7 +57,11 @@ pub fn check_non_negative(field: &str, value: f64) -> Result<(), FieldError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(FieldError::new(field, value, "must be a finite number >= 0"))
+        Err(FieldError::new(
+            field,
+            value,
+            "must be a finite number >= 0",
+        ))
     }
 }
 

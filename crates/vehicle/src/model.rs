@@ -253,7 +253,10 @@ impl VehicleModel {
         for rows in [3, 2, 1] {
             let a = a.rows(0, rows);
             if let Some(inv) = (a * a.transpose()).try_inverse() {
-                return (a.transpose() * inv * b.rows(0, rows)).iter().copied().collect();
+                return (a.transpose() * inv * b.rows(0, rows))
+                    .iter()
+                    .copied()
+                    .collect();
             }
         }
         vec![weight / self.wheels.len() as f64; self.wheels.len()]
@@ -286,7 +289,10 @@ impl VehicleModel {
             + shift(com_cs.coords - new_com_cs, m0)
             + shift(cog - new_com_cs, payload_kg);
         chassis.inertia_ls = rot.transpose() * inertia_cs * rot;
-        chassis.com_ls = chassis.pose_cs.inverse_transform_point(&new_com_cs.into()).coords;
+        chassis.com_ls = chassis
+            .pose_cs
+            .inverse_transform_point(&new_com_cs.into())
+            .coords;
         chassis.mass_kg = m;
         Ok(out)
     }
@@ -303,7 +309,11 @@ fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
 
 fn compile_links(robot: &urdf_rs::Robot) -> Result<Vec<LinkModel>, FieldError> {
     if robot.links.is_empty() {
-        return Err(FieldError::new("robot.link", "none", "the URDF has no links"));
+        return Err(FieldError::new(
+            "robot.link",
+            "none",
+            "the URDF has no links",
+        ));
     }
     // The root is the one link that is no joint's child.
     let roots: Vec<&urdf_rs::Link> = robot
@@ -387,7 +397,11 @@ fn joint_model(joint: &urdf_rs::Joint) -> Result<JointModel, FieldError> {
     };
     let axis = Vector3::from(joint.axis.xyz.0);
     let axis = Unit::try_new(axis, 1e-9).ok_or_else(|| {
-        FieldError::new(format!("{at}.axis.xyz"), format!("{:?}", joint.axis.xyz.0), "zero axis")
+        FieldError::new(
+            format!("{at}.axis.xyz"),
+            format!("{:?}", joint.axis.xyz.0),
+            "zero axis",
+        )
     })?;
     Ok(JointModel {
         name: joint.name.clone(),
@@ -407,7 +421,9 @@ fn link_model(
     let mass = link.inertial.mass.value;
     crate::error::check_positive(&format!("{at}.mass"), mass)?;
     let i = &link.inertial.inertia;
-    let inertia_frame = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let inertia_frame = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
     let origin = isometry(&link.inertial.origin);
     let rot = origin.rotation.to_rotation_matrix();
     let inertia_ls = rot * inertia_frame * rot.transpose();
@@ -419,7 +435,9 @@ fn link_model(
         return Err(FieldError::new(
             format!("{at}.inertia"),
             format!("principal moments {:.4?}", eig.as_slice()),
-            format!("not a physical inertia (need > 0 and each <= sum of the other two; max {max})"),
+            format!(
+                "not a physical inertia (need > 0 and each <= sum of the other two; max {max})"
+            ),
         ));
     }
     Ok(LinkModel {
@@ -463,10 +481,13 @@ fn compile_wheel(
         })
         .map_err(in_params)?;
     let link = &links[link_index];
-    let joint = link
-        .joint
-        .as_ref()
-        .ok_or_else(|| in_params(FieldError::new(format!("{at}.joint"), &wp.joint, "is the root link")))?;
+    let joint = link.joint.as_ref().ok_or_else(|| {
+        in_params(FieldError::new(
+            format!("{at}.joint"),
+            &wp.joint,
+            "is the root link",
+        ))
+    })?;
     if joint.kind == JointKind::Fixed {
         return Err(in_params(FieldError::new(
             format!("{at}.joint"),
@@ -514,8 +535,11 @@ fn compile_wheel(
             )
         })
         .map_err(in_urdf)?;
-    crate::error::check_positive(&format!("link[{}].collision.cylinder.radius", link.name), radius_m)
-        .map_err(in_urdf)?;
+    crate::error::check_positive(
+        &format!("link[{}].collision.cylinder.radius", link.name),
+        radius_m,
+    )
+    .map_err(in_urdf)?;
     let off_axis = link.com_ls - joint.axis.into_inner() * joint.axis.dot(&link.com_ls);
     if off_axis.norm() > 1e-6 {
         return Err(in_urdf(FieldError::new(
@@ -605,7 +629,10 @@ mod tests {
         let front = M * LR * G / (2.0 * l);
         let rear = M * LF * G / l;
         // The URDF rounds the chassis COM to 1 µm, so agreement is to ~1e-6 relative.
-        assert!((z[0] / front - 1.0).abs() < 1e-5 && (z[1] / front - 1.0).abs() < 1e-5, "{z:?}");
+        assert!(
+            (z[0] / front - 1.0).abs() < 1e-5 && (z[1] / front - 1.0).abs() < 1e-5,
+            "{z:?}"
+        );
         assert!((z[2] / rear - 1.0).abs() < 1e-5, "{z:?}");
     }
 

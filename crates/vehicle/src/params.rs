@@ -106,10 +106,16 @@ impl VehicleParams {
     pub fn validate(&self) -> Result<(), FieldError> {
         check_positive("gravity_mps2", self.gravity_mps2)?;
         if self.wheels.is_empty() {
-            return Err(FieldError::new("wheels", "[]", "at least one wheel is needed"));
+            return Err(FieldError::new(
+                "wheels",
+                "[]",
+                "at least one wheel is needed",
+            ));
         }
         for (name, motor) in &self.motors {
-            motor.validate().map_err(|e| e.prefixed(&format!("motors.{name}")))?;
+            motor
+                .validate()
+                .map_err(|e| e.prefixed(&format!("motors.{name}")))?;
         }
         for (name, tyre) in &self.tyres {
             let prefix = format!("tyres.{name}");
