@@ -44,10 +44,12 @@ fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulati
         sc.physics,
         sc.initial_speed_mps,
     );
+    let controller = Controller::new(&sc.controller, &model, sc.control_period_s, &file)
+        .unwrap_or_else(|e| panic!("{e}"));
     Simulation::from_parts(
         model,
         world,
-        Controller::new(&sc.controller),
+        controller,
         s.reference.clone(),
         s.friction.clone(),
         s.duration_s,

@@ -5,6 +5,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use evsim_vehicle::VehicleModel;
+
+use crate::ems::{EmsConfig, EmsController};
 use crate::error::SimError;
 
 fn default_kp() -> f64 {
@@ -15,7 +18,7 @@ fn default_ki() -> f64 {
 }
 
 /// Controller choice in a scenario (`[controller] kind = ...`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ControllerConfig {
     /// Zero torque on every motor.
@@ -31,11 +34,17 @@ pub enum ControllerConfig {
         #[serde(default = "default_ki")]
         ki_nm_per_m: f64,
     },
+    /// The paper's energy management: a method (Table III), a strategy (Table IV) or rules of
+    /// one's own; see [`EmsConfig`].
+    Ems(EmsConfig),
 }
 
 impl ControllerConfig {
     /// Checks the gains.
     pub fn validate(&self, file: &Path) -> Result<(), SimError> {
+        if let Self::Ems(ems) = self {
+            return ems.validate(file, None);
+        }
         if let Self::SpeedPi {
             kp_nm_per_mps,
             ki_nm_per_m,
@@ -70,10 +79,19 @@ pub struct Observation<'a> {
     pub v_ref_mps: f64,
     /// Body speed v_x, m/s.
     pub vx_mps: f64,
+    /// Body acceleration (accelerometer), m/s².
+    pub ax_mps2: f64,
     /// Motor speeds ω_m,i, rad/s, for the driven wheels in order.
     pub omega_m_radps: &'a [f64],
     /// Gear ratios G_i of the driven wheels.
     pub gear_ratio: &'a [f64],
+    /// Motor torques applied in the last period, N m.
+    pub motor_torque_nm: &'a [f64],
+    /// Vertical loads Z_i of the driven wheels from the simulator's contacts, N (ideal source).
+    pub wheel_load_n: &'a [f64],
+    /// Driving stiffness D_s,i: the tyre model's slope at zero slip at the current friction
+    /// (ideal source).
+    pub driving_stiffness: &'a [f64],
 }
 
 /// One motor's command.
@@ -88,7 +106,6 @@ pub struct MotorCommand {
 }
 
 /// A running controller with its state.
-#[derive(Debug, Clone, PartialEq)]
 pub enum Controller {
     /// See [`ControllerConfig::Coast`].
     Coast,
@@ -101,22 +118,33 @@ pub enum Controller {
         /// ∫ speed error dt, m.
         integral_m: f64,
     },
+    /// See [`ControllerConfig::Ems`].
+    Ems(Box<EmsController>),
 }
 
 impl Controller {
-    /// A fresh controller.
-    pub fn new(config: &ControllerConfig) -> Self {
-        match *config {
+    /// A fresh controller for `model` at control period `dt_s`; `file` names the scenario in
+    /// errors.
+    pub fn new(
+        config: &ControllerConfig,
+        model: &VehicleModel,
+        dt_s: f64,
+        file: &Path,
+    ) -> Result<Self, SimError> {
+        Ok(match config {
             ControllerConfig::Coast => Self::Coast,
             ControllerConfig::SpeedPi {
                 kp_nm_per_mps,
                 ki_nm_per_m,
             } => Self::SpeedPi {
-                kp: kp_nm_per_mps,
-                ki: ki_nm_per_m,
+                kp: *kp_nm_per_mps,
+                ki: *ki_nm_per_m,
                 integral_m: 0.0,
             },
-        }
+            ControllerConfig::Ems(ems) => {
+                Self::Ems(Box::new(EmsController::new(ems, model, dt_s, file)?))
+            }
+        })
     }
 
     /// Computes the commands for one control period.
@@ -143,6 +171,7 @@ impl Controller {
                     };
                 }
             }
+            Self::Ems(ems) => ems.command(obs, out),
         }
     }
 }
@@ -153,17 +182,22 @@ mod tests {
 
     #[test]
     fn speed_pi_splits_wheel_torque_equally() {
-        let mut c = Controller::new(&ControllerConfig::SpeedPi {
-            kp_nm_per_mps: 100.0,
-            ki_nm_per_m: 0.0,
-        });
+        let mut c = Controller::SpeedPi {
+            kp: 100.0,
+            ki: 0.0,
+            integral_m: 0.0,
+        };
         let obs = Observation {
             t_s: 0.0,
             dt_s: 0.001,
             v_ref_mps: 2.0,
             vx_mps: 1.0,
+            ax_mps2: 0.0,
             omega_m_radps: &[0.0; 3],
             gear_ratio: &[1.0, 1.0, 5.0],
+            motor_torque_nm: &[0.0; 3],
+            wheel_load_n: &[1000.0; 3],
+            driving_stiffness: &[15.0; 3],
         };
         let mut out = [MotorCommand::default(); 3];
         c.command(&obs, &mut out);

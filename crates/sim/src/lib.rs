@@ -3,6 +3,7 @@
 
 pub mod app;
 pub mod controller;
+pub mod ems;
 pub mod error;
 pub mod output;
 pub mod scenario;

@@ -78,6 +78,9 @@ pub struct Simulation {
     driven: Vec<usize>,
     gear: Vec<f64>,
     omega_m: Vec<f64>,
+    applied_torque: Vec<f64>,
+    driven_load: Vec<f64>,
+    driven_stiffness: Vec<f64>,
     commands: Vec<MotorCommand>,
     wheel_torque: Vec<f64>,
     mu: Vec<f64>,
@@ -93,10 +96,12 @@ impl Simulation {
             .map_err(|e| e.in_file(&scenario.file))?;
         let s = &scenario.scenario;
         let world = VehicleWorld::new(&model, s.control_period_s, s.physics, s.initial_speed_mps);
+        let controller =
+            Controller::new(&s.controller, &model, s.control_period_s, &scenario.file)?;
         Ok(Self::from_parts(
             model,
             world,
-            Controller::new(&s.controller),
+            controller,
             scenario.reference.clone(),
             scenario.friction.clone(),
             scenario.duration_s,
@@ -136,6 +141,9 @@ impl Simulation {
             wheels: vec![WheelSample::default(); n],
             stats: RunStats::default(),
             omega_m: vec![0.0; driven.len()],
+            applied_torque: vec![0.0; driven.len()],
+            driven_load: vec![0.0; driven.len()],
+            driven_stiffness: vec![0.0; driven.len()],
             commands: vec![MotorCommand::default(); driven.len()],
             driven,
             gear,
@@ -176,7 +184,13 @@ impl Simulation {
             self.wheels[i].omega_m_radps = state.omega_w_radps * w.gear_ratio;
         }
         for (k, &i) in self.driven.iter().enumerate() {
-            self.omega_m[k] = self.wheels[i].omega_m_radps;
+            let w = &self.wheels[i];
+            self.omega_m[k] = w.omega_m_radps;
+            self.applied_torque[k] = w.motor.torque_nm;
+            self.driven_load[k] = w.contact.fz_n;
+            let mu = self.friction.mu_at(self.t_s, w.contact.contact_x_ws_m);
+            self.driven_stiffness[k] =
+                evsim_tyre::driving_stiffness(&self.model.wheels[i].tyre.longitudinal, mu);
         }
     }
 
@@ -189,8 +203,12 @@ impl Simulation {
             dt_s: dt,
             v_ref_mps: v_ref,
             vx_mps: self.vx_mps,
+            ax_mps2: self.ax_mps2,
             omega_m_radps: &self.omega_m,
             gear_ratio: &self.gear,
+            motor_torque_nm: &self.applied_torque,
+            wheel_load_n: &self.driven_load,
+            driving_stiffness: &self.driven_stiffness,
         };
         self.controller.command(&obs, &mut self.commands);
 
@@ -227,14 +245,12 @@ impl Simulation {
         let vx = self.world.forward_speed_mps(&self.model);
         self.ax_mps2 = (vx - self.vx_mps) / dt;
         self.vx_mps = vx;
-        self.measure_wheels();
-        for ((sample, contact), wheel) in self
-            .wheels
-            .iter_mut()
-            .zip(&self.contacts)
-            .zip(&self.model.wheels)
-        {
+        for (sample, contact) in self.wheels.iter_mut().zip(&self.contacts) {
             sample.contact = *contact;
+        }
+        self.measure_wheels();
+        for (sample, wheel) in self.wheels.iter().zip(&self.model.wheels) {
+            let contact = &sample.contact;
             // Below 1 m/s the slip ratio of eq. (6) is dominated by ε: not counted.
             let speed = sample
                 .state

@@ -242,14 +242,26 @@ impl VehicleModel {
     pub fn static_wheel_loads_n(&self) -> Vec<f64> {
         let weight = self.total_mass_kg() * self.gravity_mps2;
         let cog = self.cog_cs();
+        self.support_loads_n(weight, weight * cog.x, weight * cog.y)
+    }
+
+    /// Change of each wheel load per unit forward acceleration, N/(m/s²): the load transfer
+    /// m h_g a over the wheelbase. For the three-wheel EV this is exactly the a-terms of (a1)/(a2):
+    /// −m h_g/(2(l_f + l_r)) on each front wheel, +m h_g/(l_f + l_r) on the rear.
+    pub fn load_transfer_n_per_mps2(&self) -> Vec<f64> {
+        self.support_loads_n(0.0, -self.total_mass_kg() * self.cog_height_m(), 0.0)
+    }
+
+    /// Wheel loads that balance a vertical force `force_n` and moments `moment_x_nm` = Σ Z_i x_i,
+    /// `moment_y_nm` = Σ Z_i y_i: the minimum-norm z = Aᵀ(AAᵀ)⁻¹b; with collinear wheels (a
+    /// single-track layout) only the force and pitch-moment rows are independent.
+    fn support_loads_n(&self, force_n: f64, moment_x_nm: f64, moment_y_nm: f64) -> Vec<f64> {
         let a = nalgebra::DMatrix::from_fn(3, self.wheels.len(), |r, c| match r {
             0 => 1.0,
             1 => self.wheels[c].centre_cs.x,
             _ => self.wheels[c].centre_cs.y,
         });
-        let b = nalgebra::DVector::from_vec(vec![weight, weight * cog.x, weight * cog.y]);
-        // Minimum-norm solution z = Aᵀ(AAᵀ)⁻¹b; with collinear wheels (a single-track layout)
-        // only the force and pitch-moment rows are independent.
+        let b = nalgebra::DVector::from_vec(vec![force_n, moment_x_nm, moment_y_nm]);
         for rows in [3, 2, 1] {
             let a = a.rows(0, rows);
             if let Some(inv) = (a * a.transpose()).try_inverse() {
@@ -259,7 +271,7 @@ impl VehicleModel {
                     .collect();
             }
         }
-        vec![weight / self.wheels.len() as f64; self.wheels.len()]
+        vec![force_n / self.wheels.len() as f64; self.wheels.len()]
     }
 
     /// Index of the link of a URDF joint's child, if the joint exists.
@@ -634,6 +646,15 @@ mod tests {
             "{z:?}"
         );
         assert!((z[2] / rear - 1.0).abs() < 1e-5, "{z:?}");
+    }
+
+    #[test]
+    fn load_transfer_matches_the_a_terms_of_a1_a2() {
+        let dz = preset().load_transfer_n_per_mps2();
+        let l = LF + LR;
+        assert!((dz[0] / (-M * HG / (2.0 * l)) - 1.0).abs() < 1e-5, "{dz:?}");
+        assert!((dz[1] - dz[0]).abs() < 1e-9);
+        assert!((dz[2] / (M * HG / l) - 1.0).abs() < 1e-5, "{dz:?}");
     }
 
     #[test]

@@ -1,0 +1,504 @@
+//! The paper's controllers in the runner: Methods 1–4 (Table III), Strategies S1–S4 (Table IV)
+//! and user-built combinations, as thin state around the pure functions of `evsim-ems`.
+
+use std::path::Path;
+
+use evsim_ems::inner::{Distribution, Drive, FluxRule, RatioRule, WheelInput, distribute_into};
+use evsim_ems::outer::{OuterGains, OuterLoop, PerWheelDobLoop, aggregate_speed};
+use evsim_tyre::slip_ratio;
+use evsim_vehicle::VehicleModel;
+use serde::{Deserialize, Serialize};
+
+use crate::controller::{MotorCommand, Observation};
+use crate::error::SimError;
+
+/// The methods of Test 1 (Table III).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// C_w on the body speed, no DOB; power-minimising ratios, I_d = 0 (Fujimoto and Harada).
+    M1,
+    /// C_w on the body speed, no DOB; equal ratios; loss-minimising flux current (Morimoto).
+    M2,
+    /// C_w on the aggregated speed, one DOB per wheel; power-minimising ratios, I_d = 0.
+    M3,
+    /// The double-layer EMS: one DOB on ω_a; ratios and flux currents by the practical algorithm.
+    M4,
+}
+
+/// The strategies of Test 2 (Table IV), all on the double-layer outer loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Almost front drive, k = (0.45, 0.45, 0.05) as printed (sums to 0.95), I_od = 0.
+    S1a,
+    /// As S1-A with the loss-minimising flux current.
+    S1b,
+    /// Equal ratios, I_od = 0.
+    S2a,
+    /// Equal ratios, loss-minimising flux current.
+    S2b,
+    /// The practical algorithm (same as Method 4).
+    S3,
+    /// Almost rear drive, k = (0.05, 0.05, 0.90), I_od = 0.
+    S4a,
+    /// As S4-A with the loss-minimising flux current.
+    S4b,
+}
+
+/// Ratio rule in a scenario: a name or fixed ratios `[k1, k2, ...]` (used as given).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RatiosConfig {
+    /// A named rule.
+    Named(RatioName),
+    /// Fixed ratios, one per driven wheel, each in [0, 1].
+    Fixed(Vec<f64>),
+}
+
+/// Named ratio rules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RatioName {
+    /// k_i = 1/N.
+    Equal,
+    /// Minimise input power with zero flux current.
+    PowerMinimising,
+    /// Step 3 of the practical algorithm.
+    Practical,
+}
+
+/// Flux-current rule in a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FluxConfig {
+    /// I_od = 0.
+    Zero,
+    /// Morimoto's loss minimisation per motor.
+    LossMinimising,
+    /// Step 2 of the practical algorithm, −γ/(2β).
+    Practical,
+}
+
+/// What the speed controller C_w acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeedLoop {
+    /// The body speed v_x / r, no DOB (Methods 1 and 2).
+    Body,
+    /// The aggregated speed ω_a of (15) with one DOB (Fig. 4: Method 4 and Test 2).
+    Aggregated,
+    /// The aggregated speed, one DOB per wheel (Method 3).
+    AggregatedPerWheelDob,
+}
+
+/// Where Z_i and D_s,i come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StateSource {
+    /// The simulator's contact forces and the tyre model's slope at the current friction.
+    #[default]
+    Ideal,
+    /// As the paper suggests: Z_i from statics plus the load transfer of (a1)/(a2) at the
+    /// measured acceleration, D_s,i from a driving-force observer on eq. (4) and the slip ratio.
+    Estimated,
+}
+
+/// `[controller] kind = "ems"`: a method, a strategy, or the three rules given explicitly (any
+/// rule given explicitly overrides the method's or strategy's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmsConfig {
+    /// Table III method.
+    #[serde(default)]
+    pub method: Option<Method>,
+    /// Table IV strategy.
+    #[serde(default)]
+    pub strategy: Option<Strategy>,
+    /// Ratio rule.
+    #[serde(default)]
+    pub ratios: Option<RatiosConfig>,
+    /// Flux-current rule.
+    #[serde(default)]
+    pub flux: Option<FluxConfig>,
+    /// Speed-loop structure.
+    #[serde(default)]
+    pub speed_loop: Option<SpeedLoop>,
+    /// Outer-layer gains (default: the paper's J_n = 34, K_f = 0.8, τ_f = 0.05, K_w = 2500, τ_w = 0.15).
+    #[serde(default)]
+    pub gains: OuterGains,
+    /// Source of Z_i and D_s,i (default ideal).
+    #[serde(default)]
+    pub source: StateSource,
+}
+
+/// The three rules an [`EmsConfig`] resolves to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmsRules {
+    /// Ratios.
+    pub ratios: RatiosConfig,
+    /// Flux currents.
+    pub flux: FluxConfig,
+    /// Speed loop.
+    pub speed_loop: SpeedLoop,
+}
+
+impl EmsConfig {
+    /// The rules, with explicit fields overriding the method's or strategy's.
+    pub fn rules(&self, file: &Path) -> Result<EmsRules, SimError> {
+        use FluxConfig::{LossMinimising as Lm, Practical as Pf, Zero};
+        use RatioName::{Equal, PowerMinimising as Pm, Practical as Pr};
+        use RatiosConfig::{Fixed, Named};
+        let base: Option<(RatiosConfig, FluxConfig, SpeedLoop)> = match (self.method, self.strategy)
+        {
+            (Some(_), Some(_)) => {
+                return Err(SimError::invalid(
+                    file,
+                    "controller.method",
+                    "",
+                    "give a method or a strategy, not both",
+                ));
+            }
+            (Some(m), None) => Some(match m {
+                Method::M1 => (Named(Pm), Zero, SpeedLoop::Body),
+                Method::M2 => (Named(Equal), Lm, SpeedLoop::Body),
+                Method::M3 => (Named(Pm), Zero, SpeedLoop::AggregatedPerWheelDob),
+                Method::M4 => (Named(Pr), Pf, SpeedLoop::Aggregated),
+            }),
+            (None, Some(s)) => Some(match s {
+                Strategy::S1a => (Fixed(vec![0.45, 0.45, 0.05]), Zero, SpeedLoop::Aggregated),
+                Strategy::S1b => (Fixed(vec![0.45, 0.45, 0.05]), Lm, SpeedLoop::Aggregated),
+                Strategy::S2a => (Named(Equal), Zero, SpeedLoop::Aggregated),
+                Strategy::S2b => (Named(Equal), Lm, SpeedLoop::Aggregated),
+                Strategy::S3 => (Named(Pr), Pf, SpeedLoop::Aggregated),
+                Strategy::S4a => (Fixed(vec![0.05, 0.05, 0.90]), Zero, SpeedLoop::Aggregated),
+                Strategy::S4b => (Fixed(vec![0.05, 0.05, 0.90]), Lm, SpeedLoop::Aggregated),
+            }),
+            (None, None) => None,
+        };
+        let missing = |what: &str| {
+            SimError::invalid(
+                file,
+                format!("controller.{what}"),
+                "missing",
+                "give a method, a strategy, or all of ratios, flux and speed_loop",
+            )
+        };
+        Ok(EmsRules {
+            ratios: match (&self.ratios, &base) {
+                (Some(r), _) => r.clone(),
+                (None, Some(b)) => b.0.clone(),
+                (None, None) => return Err(missing("ratios")),
+            },
+            flux: self
+                .flux
+                .or(base.as_ref().map(|b| b.1))
+                .ok_or_else(|| missing("flux"))?,
+            speed_loop: self
+                .speed_loop
+                .or(base.as_ref().map(|b| b.2))
+                .ok_or_else(|| missing("speed_loop"))?,
+        })
+    }
+
+    /// Checks the configuration against a vehicle with `motors` driven wheels.
+    pub fn validate(&self, file: &Path, motors: Option<usize>) -> Result<(), SimError> {
+        self.gains.validate().map_err(|e| {
+            SimError::invalid(
+                file,
+                "controller.gains",
+                format!("{:?}", self.gains),
+                e.to_string(),
+            )
+        })?;
+        let rules = self.rules(file)?;
+        if let RatiosConfig::Fixed(k) = &rules.ratios {
+            if let Some(n) = motors
+                && k.len() != n
+            {
+                return Err(SimError::invalid(
+                    file,
+                    "controller.ratios",
+                    format!("{k:?}"),
+                    format!(
+                        "needs one ratio per driven wheel ({n}); Table IV's strategies are for three"
+                    ),
+                ));
+            }
+            if let Some(bad) = k.iter().find(|k| !(0.0..=1.0).contains(*k)) {
+                return Err(SimError::invalid(
+                    file,
+                    "controller.ratios",
+                    bad,
+                    "each ratio must lie in [0, 1]",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+enum Loop {
+    Single(OuterLoop),
+    PerWheel {
+        lp: PerWheelDobLoop,
+        torques_nm: Vec<f64>,
+    },
+}
+
+/// Estimator of Z_i and D_s,i from measurable signals (see [`StateSource::Estimated`]).
+struct Estimator {
+    static_n: Vec<f64>,
+    transfer: Vec<f64>,
+    j_eq: Vec<f64>,
+    epsilon_mps: Vec<f64>,
+    ds: Vec<f64>,
+    ax_filtered: f64,
+    omega_prev: Vec<f64>,
+    domega_filtered: Vec<f64>,
+}
+
+/// Low-pass time constant of the estimator's filters, s.
+const ESTIMATOR_TAU_S: f64 = 0.05;
+/// D_s is updated only when |λ| exceeds this (below it F/λ is noise).
+const ESTIMATOR_MIN_SLIP: f64 = 0.003;
+
+impl Estimator {
+    fn update(
+        &mut self,
+        obs: &Observation,
+        radius_m: f64,
+        gear: &[f64],
+        wheels: &mut [WheelInput],
+    ) {
+        let a = obs.dt_s / (ESTIMATOR_TAU_S + obs.dt_s);
+        self.ax_filtered += a * (obs.ax_mps2 - self.ax_filtered);
+        for i in 0..wheels.len() {
+            let z = (self.static_n[i] + self.transfer[i] * self.ax_filtered).max(0.0);
+            let domega = (obs.omega_m_radps[i] - self.omega_prev[i]) / obs.dt_s;
+            self.omega_prev[i] = obs.omega_m_radps[i];
+            self.domega_filtered[i] += a * (domega - self.domega_filtered[i]);
+            // Driving-force observer, eq. (4): F = (G/r)(T_m − J_eq ω̇_m).
+            let force = gear[i] / radius_m
+                * (obs.motor_torque_nm[i] - self.j_eq[i] * self.domega_filtered[i]);
+            let lambda = slip_ratio(
+                radius_m * obs.omega_m_radps[i] / gear[i],
+                obs.vx_mps,
+                self.epsilon_mps[i],
+            );
+            if lambda.abs() > ESTIMATOR_MIN_SLIP && z > 0.0 && force * lambda > 0.0 {
+                let measured = force / (z * lambda);
+                self.ds[i] += a * (measured - self.ds[i]);
+            }
+            wheels[i] = WheelInput {
+                driving_stiffness: self.ds[i],
+                z_n: z,
+            };
+        }
+    }
+}
+
+/// A running EMS controller.
+pub struct EmsController {
+    drives: Vec<Drive>,
+    gear: Vec<f64>,
+    ratios: RatioRule,
+    flux: FluxRule,
+    body_loop: bool,
+    speed_loop: Loop,
+    radius_m: f64,
+    wheels: Vec<WheelInput>,
+    omega_w: Vec<f64>,
+    dist: Distribution,
+    ta_nm: f64,
+    estimator: Option<Estimator>,
+}
+
+impl EmsController {
+    /// Builds the controller for `model` at control period `dt_s`.
+    pub fn new(
+        config: &EmsConfig,
+        model: &VehicleModel,
+        dt_s: f64,
+        file: &Path,
+    ) -> Result<Self, SimError> {
+        let driven: Vec<_> = model.wheels.iter().filter(|w| w.motor.is_some()).collect();
+        config.validate(file, Some(driven.len()))?;
+        let rules = config.rules(file)?;
+        let n = driven.len();
+        let drives: Vec<Drive> = driven
+            .iter()
+            .filter_map(|w| {
+                w.motor.as_ref().map(|(_, m)| Drive {
+                    motor: m.clone(),
+                    gear_ratio: w.gear_ratio,
+                })
+            })
+            .collect();
+        let gear: Vec<f64> = drives.iter().map(|d| d.gear_ratio).collect();
+        // The paper has one wheel radius; with several, the mean of the driven wheels.
+        let radius_m = driven.iter().map(|w| w.radius_m).sum::<f64>() / n.max(1) as f64;
+        let ems_err =
+            |e: evsim_ems::EmsError| SimError::invalid(file, "controller", "", e.to_string());
+        let body_loop = rules.speed_loop == SpeedLoop::Body;
+        let speed_loop = match rules.speed_loop {
+            SpeedLoop::Body => {
+                Loop::Single(OuterLoop::new(&config.gains, dt_s, false).map_err(ems_err)?)
+            }
+            SpeedLoop::Aggregated => {
+                Loop::Single(OuterLoop::new(&config.gains, dt_s, true).map_err(ems_err)?)
+            }
+            SpeedLoop::AggregatedPerWheelDob => Loop::PerWheel {
+                lp: PerWheelDobLoop::new(&config.gains, n, dt_s).map_err(ems_err)?,
+                torques_nm: vec![0.0; n],
+            },
+        };
+        let ratios = match rules.ratios {
+            RatiosConfig::Named(RatioName::Equal) => RatioRule::Fixed(vec![1.0 / n as f64; n]),
+            RatiosConfig::Named(RatioName::PowerMinimising) => RatioRule::PowerMinimising,
+            RatiosConfig::Named(RatioName::Practical) => RatioRule::Practical,
+            RatiosConfig::Fixed(k) => RatioRule::Fixed(k),
+        };
+        let flux = match rules.flux {
+            FluxConfig::Zero => FluxRule::Zero,
+            FluxConfig::LossMinimising => FluxRule::LossMinimising,
+            FluxConfig::Practical => FluxRule::Practical,
+        };
+        let estimator = (config.source == StateSource::Estimated).then(|| {
+            let pick = |v: Vec<f64>| -> Vec<f64> {
+                model
+                    .wheels
+                    .iter()
+                    .zip(v)
+                    .filter(|(w, _)| w.motor.is_some())
+                    .map(|(_, x)| x)
+                    .collect()
+            };
+            let static_n = pick(model.static_wheel_loads_n());
+            Estimator {
+                transfer: pick(model.load_transfer_n_per_mps2()),
+                j_eq: driven.iter().map(|w| w.equivalent_inertia_kgm2()).collect(),
+                epsilon_mps: driven.iter().map(|w| w.tyre.epsilon_mps).collect(),
+                // Before any slip is seen: the tyre model's slope on a dry road (μ = 0.8).
+                ds: driven
+                    .iter()
+                    .map(|w| 0.8 * w.tyre.longitudinal.slope_at_zero())
+                    .collect(),
+                static_n,
+                ax_filtered: 0.0,
+                omega_prev: vec![0.0; n],
+                domega_filtered: vec![0.0; n],
+            }
+        });
+        Ok(Self {
+            drives,
+            gear,
+            ratios,
+            flux,
+            body_loop,
+            speed_loop,
+            radius_m,
+            wheels: vec![
+                WheelInput {
+                    driving_stiffness: 0.0,
+                    z_n: 0.0
+                };
+                n
+            ],
+            omega_w: vec![0.0; n],
+            dist: Distribution::default(),
+            ta_nm: 0.0,
+            estimator,
+        })
+    }
+
+    /// One control period of Fig. 4: inner layer (k, I_od), aggregated speed (15), outer layer
+    /// (T_a), distribution T_m = diag(G⁻¹) k T_a (15).
+    pub fn command(&mut self, obs: &Observation, out: &mut [MotorCommand]) {
+        let r = self.radius_m;
+        match &mut self.estimator {
+            Some(est) => est.update(obs, r, &self.gear, &mut self.wheels),
+            None => {
+                for (w, (ds, z)) in self
+                    .wheels
+                    .iter_mut()
+                    .zip(obs.driving_stiffness.iter().zip(obs.wheel_load_n))
+                {
+                    *w = WheelInput {
+                        driving_stiffness: *ds,
+                        z_n: *z,
+                    };
+                }
+            }
+        }
+        let vx = obs.vx_mps;
+        // The ratios do not depend on T_a; the flux rules may (loss minimisation), so they are
+        // evaluated again below with this period's T_a.
+        distribute_into(
+            &self.drives,
+            &self.wheels,
+            &self.ratios,
+            &FluxRule::Zero,
+            0.0,
+            vx,
+            r,
+            &mut self.dist,
+        );
+        let omega_ref = obs.v_ref_mps / r;
+        for (w, (om, g)) in self
+            .omega_w
+            .iter_mut()
+            .zip(obs.omega_m_radps.iter().zip(&self.gear))
+        {
+            *w = om / g;
+        }
+        let omega = if self.body_loop {
+            vx / r
+        } else {
+            aggregate_speed(&self.dist.k, &self.gear, obs.omega_m_radps)
+        };
+        match &mut self.speed_loop {
+            Loop::Single(lp) => {
+                self.ta_nm = lp.step(omega_ref, omega);
+                for ((cmd, k), g) in out.iter_mut().zip(&self.dist.k).zip(&self.gear) {
+                    cmd.torque_nm = k * self.ta_nm / g;
+                }
+            }
+            Loop::PerWheel { lp, torques_nm } => {
+                let step = lp.step(omega_ref, omega, &self.dist.k, &self.omega_w, torques_nm);
+                self.ta_nm = if step.is_ok() {
+                    torques_nm.iter().sum()
+                } else {
+                    0.0
+                };
+                for ((cmd, t), g) in out.iter_mut().zip(torques_nm.iter()).zip(&self.gear) {
+                    cmd.torque_nm = t / g;
+                }
+            }
+        }
+        if self.flux != FluxRule::Zero {
+            distribute_into(
+                &self.drives,
+                &self.wheels,
+                &self.ratios,
+                &self.flux,
+                self.ta_nm,
+                vx,
+                r,
+                &mut self.dist,
+            );
+        }
+        for (cmd, (k, iod)) in out
+            .iter_mut()
+            .zip(self.dist.k.iter().zip(&self.dist.i_od_a))
+        {
+            cmd.k = *k;
+            cmd.i_od_a = *iod;
+        }
+    }
+
+    /// The last T_a (wheel side), N m.
+    pub fn total_torque_nm(&self) -> f64 {
+        self.ta_nm
+    }
+}
