@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use evsim_ems::inner::{Drive, WheelInput, optimality_grid};
 use evsim_sim::app::run_headless;
 use evsim_sim::output::{Summary, TimeSeriesWriter};
 use evsim_sim::world::settled_wheel_loads_n;
@@ -36,6 +37,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Power gap between the practical algorithm (29) and the exact problem (23) on the full
+    /// cost (22a)–(22c), over a grid of speeds and total wheel torques.
+    Optimality {
+        /// The URDF file (default: the Table A1 vehicle in models/).
+        #[arg(long, default_value = "models/three_wheel_ev.urdf")]
+        vehicle: PathBuf,
+        /// Road friction for the driving stiffness D_s = μ · (tyre slope at zero slip).
+        #[arg(long, default_value_t = 0.807)]
+        mu: f64,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run one scenario headless; write DIR/timeseries.csv and DIR/summary.json.
     Run {
         /// The scenario TOML file.
@@ -63,6 +77,8 @@ enum CliError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{0}")]
+    Usage(String),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +94,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Vehicle { urdf, params, json } => vehicle(&urdf, params.as_deref(), json),
+        Command::Optimality { vehicle, mu, json } => optimality(&vehicle, mu, json),
         Command::Run {
             scenario,
             out,
@@ -170,6 +187,91 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliErro
             zp
         );
     }
+    Ok(())
+}
+
+/// Speeds (m/s) and total wheel torques (N m) of the `optimality` grid.
+const OPTIMALITY_SPEEDS_MPS: [f64; 7] = [1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0];
+const OPTIMALITY_TORQUES_NM: [f64; 7] = [-600.0, -300.0, -100.0, 100.0, 300.0, 600.0, 1000.0];
+
+fn optimality(urdf: &Path, mu: f64, json: bool) -> Result<(), CliError> {
+    let model = VehicleModel::load(urdf, None)?;
+    if !(mu.is_finite() && mu > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--mu {mu}: must be a finite number > 0"
+        )));
+    }
+    let driven: Vec<&evsim_vehicle::WheelModel> =
+        model.wheels.iter().filter(|w| w.motor.is_some()).collect();
+    let drives: Vec<Drive> = driven
+        .iter()
+        .filter_map(|w| {
+            w.motor.as_ref().map(|(_, m)| Drive {
+                motor: m.clone(),
+                gear_ratio: w.gear_ratio,
+            })
+        })
+        .collect();
+    let radius = driven.iter().map(|w| w.radius_m).sum::<f64>() / driven.len().max(1) as f64;
+    let pick = |v: Vec<f64>| -> Vec<f64> {
+        model
+            .wheels
+            .iter()
+            .zip(v)
+            .filter(|(w, _)| w.motor.is_some())
+            .map(|(_, x)| x)
+            .collect()
+    };
+    let statics = pick(model.static_wheel_loads_n());
+    let transfer = pick(model.load_transfer_n_per_mps2());
+    let m_eff = model.total_mass_kg()
+        + model
+            .wheels
+            .iter()
+            .map(|w| w.spin_inertia_kgm2() / w.radius_m.powi(2))
+            .sum::<f64>();
+    // Loads at the quasi-steady acceleration that T_a gives against the drag at v_x.
+    let wheels_at = |vx: f64, ta: f64| -> Vec<WheelInput> {
+        let a = (ta / radius - model.aero.drag_force_n(vx)) / m_eff;
+        driven
+            .iter()
+            .enumerate()
+            .map(|(i, w)| WheelInput {
+                driving_stiffness: evsim_tyre::driving_stiffness(&w.tyre.longitudinal, mu),
+                z_n: (statics[i] + transfer[i] * a).max(0.0),
+            })
+            .collect()
+    };
+    let rows = optimality_grid(
+        &drives,
+        wheels_at,
+        &OPTIMALITY_SPEEDS_MPS,
+        &OPTIMALITY_TORQUES_NM,
+        radius,
+    );
+    if json {
+        println!(
+            "{:#}",
+            serde_json::json!({ "vehicle": model.urdf_path, "mu": mu, "rows": rows })
+        );
+        return Ok(());
+    }
+    println!(
+        "practical algorithm (29) vs exact problem (23), cost (22a)-(22c); {} , mu = {mu}",
+        model.urdf_path.display()
+    );
+    println!(
+        "{:>8} {:>8} {:>14} {:>14} {:>10} {:>9}",
+        "vx[m/s]", "Ta[N m]", "practical[W]", "exact[W]", "gap[W]", "gap[%]"
+    );
+    for r in &rows {
+        println!(
+            "{:>8.1} {:>8.0} {:>14.2} {:>14.2} {:>10.4} {:>9.5}",
+            r.vx_mps, r.ta_nm, r.p_practical_w, r.p_exact_w, r.gap_w, r.gap_pct
+        );
+    }
+    let worst = rows.iter().map(|r| r.gap_pct).fold(0.0, f64::max);
+    println!("largest gap {worst:.4} %");
     Ok(())
 }
 

@@ -260,8 +260,10 @@ struct Estimator {
 
 /// Low-pass time constant of the estimator's filters, s.
 const ESTIMATOR_TAU_S: f64 = 0.05;
-/// D_s is updated only when |λ| exceeds this (below it F/λ is noise).
+/// D_s is updated only when |λ| exceeds this (below it F/λ is noise) ...
 const ESTIMATOR_MIN_SLIP: f64 = 0.003;
+/// ... and the vehicle is faster than this (below it eq. (6) is dominated by ε), m/s.
+const ESTIMATOR_MIN_SPEED_MPS: f64 = 1.0;
 
 impl Estimator {
     fn update(
@@ -286,7 +288,12 @@ impl Estimator {
                 obs.vx_mps,
                 self.epsilon_mps[i],
             );
-            if lambda.abs() > ESTIMATOR_MIN_SLIP && z > 0.0 && force * lambda > 0.0 {
+            if lambda.abs() > ESTIMATOR_MIN_SLIP
+                && obs.vx_mps.abs() > ESTIMATOR_MIN_SPEED_MPS
+                && z > 0.0
+                && force * lambda > 0.0
+            {
+                // The secant F/(Z λ) of the linearisation (8) at the operating point.
                 let measured = force / (z * lambda);
                 self.ds[i] += a * (measured - self.ds[i]);
             }
@@ -452,10 +459,15 @@ impl EmsController {
         {
             *w = om / g;
         }
-        let omega = if self.body_loop {
+        // ω_a of (15), normalised by Σk: S1's printed ratios sum to 0.95, and with (15) taken
+        // literally ω_a = 0.95 ω_w, so the vehicle would run 5.3 % fast. The motors still get
+        // the printed k T_a (0.95 T_a in total; the loop raises T_a to make up the difference),
+        // and the generalised vehicle stays passive: ω_a T_a = ω_mᵀ T_m / Σk.
+        let k_sum: f64 = self.dist.k.iter().sum();
+        let omega = if self.body_loop || k_sum <= 0.0 {
             vx / r
         } else {
-            aggregate_speed(&self.dist.k, &self.gear, obs.omega_m_radps)
+            aggregate_speed(&self.dist.k, &self.gear, obs.omega_m_radps) / k_sum
         };
         match &mut self.speed_loop {
             Loop::Single(lp) => {
@@ -500,5 +512,10 @@ impl EmsController {
     /// The last T_a (wheel side), N m.
     pub fn total_torque_nm(&self) -> f64 {
         self.ta_nm
+    }
+
+    /// The Z_i and D_s,i the inner layer used in the last period (ideal or estimated).
+    pub fn wheel_inputs(&self) -> &[WheelInput] {
+        &self.wheels
     }
 }

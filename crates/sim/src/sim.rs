@@ -157,6 +157,11 @@ impl Simulation {
         sim
     }
 
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
     /// Whether the scenario's duration has been simulated.
     pub fn finished(&self) -> bool {
         self.steps >= self.steps_total

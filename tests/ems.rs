@@ -1,0 +1,166 @@
+//! The EMS controllers in real runs: every method and strategy by name, any number of motors,
+//! and the estimated vehicle state against the simulator's own.
+
+use std::path::{Path, PathBuf};
+
+use evsim_sim::controller::Controller;
+use evsim_sim::{Scenario, Simulation};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run_for(text: &str, file: &Path, seconds: f64) -> Simulation {
+    let s = Scenario::from_str_at(text, file, &[format!("duration_s={seconds}")])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(&s).unwrap_or_else(|e| panic!("{e}"));
+    while !sim.finished() {
+        sim.step();
+    }
+    sim
+}
+
+fn scenario(controller: &str) -> String {
+    format!(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        [reference]
+        points = [[0.0, 0.0], [5.0, 10.0], [20.0, 10.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "ems"
+        {controller}
+        "#
+    )
+}
+
+#[test]
+fn every_method_and_strategy_follows_the_reference() {
+    let file = repo().join("tests/inline.toml");
+    for name in [
+        "method = \"m1\"",
+        "method = \"m2\"",
+        "method = \"m3\"",
+        "method = \"m4\"",
+        "strategy = \"s1a\"",
+        "strategy = \"s1b\"",
+        "strategy = \"s2a\"",
+        "strategy = \"s2b\"",
+        "strategy = \"s3\"",
+        "strategy = \"s4a\"",
+        "strategy = \"s4b\"",
+    ] {
+        let sim = run_for(&scenario(name), &file, 8.0);
+        assert!(
+            (sim.vx_mps - 10.0).abs() < 0.5,
+            "{name}: v = {}",
+            sim.vx_mps
+        );
+        let k: Vec<f64> = sim.wheels.iter().map(|w| w.command.k).collect();
+        let sum: f64 = k.iter().sum();
+        // S1's printed ratios sum to 0.95 and are used as printed.
+        let expected = if name.contains("s1") { 0.95 } else { 1.0 };
+        assert!((sum - expected).abs() < 1e-9, "{name}: k = {k:?}");
+        if name.contains("s4") {
+            assert_eq!(k, vec![0.05, 0.05, 0.90]);
+        }
+        let iod: Vec<f64> = sim.wheels.iter().map(|w| w.command.i_od_a).collect();
+        let flux_zero = ["m1", "m3", "s1a", "s2a", "s4a"]
+            .iter()
+            .any(|n| name.contains(&format!("\"{n}\"")));
+        assert_eq!(
+            iod.iter().all(|i| *i == 0.0),
+            flux_zero,
+            "{name}: I_od = {iod:?}"
+        );
+    }
+}
+
+#[test]
+fn custom_rules_and_bad_combinations() {
+    let file = repo().join("tests/inline.toml");
+    let sim = run_for(
+        &scenario(
+            "ratios = [0.2, 0.2, 0.6]\nflux = \"loss_minimising\"\nspeed_loop = \"aggregated\"",
+        ),
+        &file,
+        3.0,
+    );
+    assert_eq!(
+        sim.wheels.iter().map(|w| w.command.k).collect::<Vec<_>>(),
+        vec![0.2, 0.2, 0.6]
+    );
+    for bad in [
+        "method = \"m4\"\nstrategy = \"s3\"",
+        "ratios = \"practical\"",
+        "method = \"m9\"",
+        "ratios = [0.5, 0.5]\nflux = \"zero\"\nspeed_loop = \"body\"",
+        "method = \"m4\"\ngains = { k_f = 1.2 }",
+    ] {
+        let s = Scenario::from_str_at(&scenario(bad), &file, &[]);
+        let err = match s.and_then(|s| Simulation::new(&s)) {
+            Ok(_) => panic!("accepted: {bad}"),
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains("inline.toml"), "{err}");
+    }
+}
+
+#[test]
+fn two_motor_vehicle_runs_the_double_layer_ems() {
+    // The same vehicle with its rear motor removed: N = 2 driven wheels.
+    let dir = std::env::temp_dir().join(format!("evsim-ems-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let read = |p: &str| std::fs::read_to_string(repo().join(p)).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("fwd.urdf"), read("models/three_wheel_ev.urdf"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let params = read("models/three_wheel_ev.toml").replace(
+        "gear_ratio = 5.033\nmotor = \"rear\"\n",
+        "gear_ratio = 5.033\n",
+    );
+    assert!(!params.contains("motor = \"rear\""));
+    std::fs::write(dir.join("fwd.toml"), params).unwrap_or_else(|e| panic!("{e}"));
+    let text = scenario("method = \"m4\"").replace("../models/three_wheel_ev.urdf", "fwd.urdf");
+    let sim = run_for(&text, &dir.join("s.toml"), 8.0);
+    assert!((sim.vx_mps - 10.0).abs() < 0.5, "v = {}", sim.vx_mps);
+    let k: Vec<f64> = sim.wheels.iter().map(|w| w.command.k).collect();
+    assert!((k[0] + k[1] - 1.0).abs() < 1e-9 && k[2] == 0.0, "{k:?}");
+    assert_eq!(sim.wheels[2].motor.torque_nm, 0.0);
+}
+
+#[test]
+fn estimated_loads_and_driving_stiffness_track_the_simulator() {
+    let file = repo().join("tests/inline.toml");
+    let text = scenario("method = \"m4\"\nsource = \"estimated\"");
+    let s = Scenario::from_str_at(&text, &file, &["duration_s=4.5".into()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(&s).unwrap_or_else(|e| panic!("{e}"));
+    while !sim.finished() {
+        sim.step();
+    }
+    // Accelerating at 2 m/s²: the estimate of (a1)/(a2) against the 3D contact forces, and the
+    // observed driving stiffness against the tyre model's slope μ B C = 0.807 · 19.
+    let Controller::Ems(ems) = sim.controller() else {
+        panic!("not an EMS controller")
+    };
+    let est = ems.wheel_inputs();
+    for (i, w) in est.iter().enumerate() {
+        let z = sim.wheels[i].contact.fz_n;
+        assert!(
+            (w.z_n / z - 1.0).abs() < 0.05,
+            "wheel {}: Z estimate {} vs {z}",
+            i + 1,
+            w.z_n
+        );
+    }
+    let ds_true = 0.807 * 19.0;
+    for (i, w) in est.iter().enumerate() {
+        assert!(
+            (w.driving_stiffness / ds_true - 1.0).abs() < 0.25,
+            "wheel {}: D_s estimate {} vs {ds_true}",
+            i + 1,
+            w.driving_stiffness
+        );
+    }
+}
