@@ -314,6 +314,49 @@ fn energy_bookkeeping() {
     assert!(sim.battery.soc < model.battery.initial_soc);
 }
 
+/// The first urban part of the NEDC (ECE-15, 195 s) with the PI controller, in one joint
+/// formulation.
+fn ece_run(joints: &str) -> Simulation {
+    let mut sim = simulation(&format!(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = 195.0
+        [reference]
+        cycle = "nedc"
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "speed_pi"
+        [physics]
+        joints = "{joints}"
+        "#
+    ));
+    while !sim.finished() {
+        sim.step();
+    }
+    sim
+}
+
+#[test]
+fn impulse_and_multibody_joints_agree() {
+    let (imp, mb) = (ece_run("impulse"), ece_run("multibody"));
+    // Reduced coordinates: no separation at all; impulse joints: micrometres.
+    assert!(
+        mb.stats.joint_error_max_m < 1e-12 && mb.stats.joint_error_max_rad < 1e-12,
+        "{:?}",
+        mb.stats
+    );
+    assert!(imp.stats.joint_error_max_m < 1e-4, "{:?}", imp.stats);
+    let (ei, em) = (imp.energy_in_j, mb.energy_in_j);
+    assert!((ei / em - 1.0).abs() < 1e-3, "energy {ei} vs {em}");
+    assert!(
+        (imp.distance_m() - mb.distance_m()).abs() < 0.01,
+        "{} vs {}",
+        imp.distance_m(),
+        mb.distance_m()
+    );
+}
+
 #[test]
 fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
     let mut sim = simulation(
@@ -342,8 +385,9 @@ fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
         "distance {}",
         sim.distance_m()
     );
+    // Impulse joints (the default) are held to tens of micrometres over the whole cycle.
     assert!(
-        s.joint_error_max_m < 1e-6 && s.joint_error_max_rad < 1e-6,
+        s.joint_error_max_m < 1e-4 && s.joint_error_max_rad < 1e-5,
         "{s:?}"
     );
     // At the end of the cycle the vehicle is at rest.

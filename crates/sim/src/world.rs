@@ -1,6 +1,7 @@
-//! The rapier3d-f64 scene of one vehicle: a multibody (reduced-coordinate) tree rooted at the
-//! chassis, so joints cannot drift, over a fixed ground collider. Tyre forces, motor torques and
-//! drag are applied as external forces every step; wheels have no rapier contacts.
+//! The rapier3d-f64 scene of one vehicle: the URDF's link tree rooted at the chassis (impulse
+//! joints, or one reduced-coordinate multibody that cannot drift) over a fixed ground collider.
+//! Tyre forces, motor torques and drag are applied as external forces every step; wheels have no
+//! rapier contacts.
 
 use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
 use evsim_vehicle::{JointKind, VehicleModel};
@@ -34,10 +35,25 @@ fn align_x(axis: Vector) -> Rotation {
     Rotation::from_rotation_arc(Vector::X, axis.normalize())
 }
 
+/// How the joints are solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointFormulation {
+    /// rapier impulse joints: constraints between free bodies, solved iteratively. About 3x
+    /// faster; the joints separate by tens of micrometres (reported in every summary).
+    #[default]
+    Impulse,
+    /// One rapier multibody in reduced coordinates: the joints cannot separate at all.
+    Multibody,
+}
+
 /// Physics settings that are not vehicle properties.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PhysicsSettings {
+    /// Joint formulation (default `impulse`).
+    #[serde(default)]
+    pub joints: JointFormulation,
     /// Physics sub-steps per control period (default 1).
     #[serde(default = "one")]
     pub substeps: u32,
@@ -63,6 +79,7 @@ fn steer_damping() -> f64 {
 impl Default for PhysicsSettings {
     fn default() -> Self {
         Self {
+            joints: JointFormulation::default(),
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
             steer_damping_nms_per_rad: steer_damping(),
@@ -205,9 +222,18 @@ impl VehicleWorld {
                         settings.steer_damping_nms_per_rad,
                     );
             }
-            world
-                .multibody_joints
-                .insert(bodies[parent], bodies[i], builder.build(), true);
+            match settings.joints {
+                JointFormulation::Impulse => {
+                    world
+                        .impulse_joints
+                        .insert(bodies[parent], bodies[i], builder.build(), true);
+                }
+                JointFormulation::Multibody => {
+                    world
+                        .multibody_joints
+                        .insert(bodies[parent], bodies[i], builder.build(), true);
+                }
+            }
         }
 
         // rapier gives every free angular DOF a default damping of 0.1 (generalized units): on a
