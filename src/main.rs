@@ -2,16 +2,17 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+use evsim::AppError;
+use evsim::reproduce::{Which, reproduce};
+use evsim::runner::{RunSpec, run_one};
 use evsim_ems::inner::{Drive, WheelInput, optimality_grid};
-use evsim_sim::app::run_headless;
-use evsim_sim::output::{Summary, TimeSeriesWriter};
+use evsim_ems::passivity::{OuterDesign, Rational, certify, certify_paper};
+use evsim_sim::output::Summary;
 use evsim_sim::world::settled_wheel_loads_n;
-use evsim_sim::{Scenario, SimError, Simulation};
 use evsim_vehicle::VehicleModel;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 
 #[derive(Parser)]
 #[command(
@@ -50,6 +51,67 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Check the outer-layer design procedure of Section IV-C for given gains (Proposition 4:
+    /// F stable, C_eq1 passive, C_w and C_equ output strictly passive, LMIs (32a)-(32b)), or for
+    /// any proper rational C_w, Q, P_n given as coefficients (highest power first). Exits 0 when
+    /// certified, 2 when a condition fails, 1 on bad input.
+    Passivity {
+        /// Nominal inertia J_n of P_n = 1/(J_n s), kg m².
+        #[arg(long, default_value_t = 34.0)]
+        jn: f64,
+        /// DOB gain K_f of Q = K_f/(τ_f s + 1).
+        #[arg(long, default_value_t = 0.8)]
+        kf: f64,
+        /// Filter time constant τ_f, s.
+        #[arg(long, default_value_t = 0.05)]
+        tau_f: f64,
+        /// Speed-controller gain K_w.
+        #[arg(long, default_value_t = 2500.0)]
+        kw: f64,
+        /// Speed-controller time constant τ_w, s.
+        #[arg(long, default_value_t = 0.15)]
+        tau_w: f64,
+        /// C_w numerator coefficients, e.g. `125,500` (replaces the first-order C_w of (30)).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        cw_num: Option<Vec<f64>>,
+        /// C_w denominator coefficients, e.g. `0.15,1`.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        cw_den: Option<Vec<f64>>,
+        /// Q numerator coefficients.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        q_num: Option<Vec<f64>>,
+        /// Q denominator coefficients.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        q_den: Option<Vec<f64>>,
+        /// P_n numerator coefficients.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        pn_num: Option<Vec<f64>>,
+        /// P_n denominator coefficients.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        pn_den: Option<Vec<f64>>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reproduce the paper's Test 1 (Methods 1-4) and Test 2 (S1-S4) in parallel; write every
+    /// run, DIR/report.md, DIR/report.json and the figures (DIR/figures).
+    Reproduce {
+        /// Which tests.
+        #[arg(value_enum, default_value = "all")]
+        which: WhichArg,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The folder with test1.toml, test2.toml and paper.toml.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Shortened Test 2 (the first 400 s of the NEDC) for smoke tests.
+        #[arg(long)]
+        quick: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Run one scenario headless; write DIR/timeseries.csv and DIR/summary.json.
     Run {
         /// The scenario TOML file.
@@ -66,24 +128,16 @@ enum Command {
     },
 }
 
-#[derive(Debug, thiserror::Error)]
-enum CliError {
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error(transparent)]
-    Vehicle(#[from] evsim_vehicle::VehicleError),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{0}")]
-    Usage(String),
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WhichArg {
+    Test1,
+    Test2,
+    All,
 }
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
@@ -91,10 +145,109 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {
+fn run(cli: Cli) -> Result<ExitCode, AppError> {
+    if let Command::Passivity {
+        jn,
+        kf,
+        tau_f,
+        kw,
+        tau_w,
+        cw_num,
+        cw_den,
+        q_num,
+        q_den,
+        pn_num,
+        pn_den,
+        json,
+    } = cli.command
+    {
+        let tfs = [
+            ("cw", cw_num, cw_den),
+            ("q", q_num, q_den),
+            ("pn", pn_num, pn_den),
+        ];
+        return passivity([jn, kf, tau_f, kw, tau_w], tfs, json);
+    }
+    run_command(cli.command).map(|()| ExitCode::SUCCESS)
+}
+
+/// A rational function from `--X-num`/`--X-den`, or `default` when neither is given.
+fn rational(
+    name: &str,
+    num: Option<Vec<f64>>,
+    den: Option<Vec<f64>>,
+    default: &Rational,
+) -> Result<Rational, AppError> {
+    match (num, den) {
+        (None, None) => Ok(default.clone()),
+        (Some(n), Some(d)) => Rational::new(n, d)
+            .map_err(|e| AppError::Usage(format!("--{name}-num/--{name}-den: {e}"))),
+        _ => Err(AppError::Usage(format!(
+            "give both --{name}-num and --{name}-den"
+        ))),
+    }
+}
+
+type TfArgs = (&'static str, Option<Vec<f64>>, Option<Vec<f64>>);
+
+fn passivity(gains: [f64; 5], tfs: [TfArgs; 3], json: bool) -> Result<ExitCode, AppError> {
+    let [jn, kf, tau_f, kw, tau_w] = gains;
+    let custom = tfs.iter().any(|(_, n, d)| n.is_some() || d.is_some());
+    let usage = |e: evsim_ems::EmsError| AppError::Usage(e.to_string());
+    let certificate = if custom {
+        let paper = OuterDesign::paper(jn, kf, tau_f, kw, tau_w).map_err(usage)?;
+        let [(_, cn, cd), (_, qn, qd), (_, pn, pd)] = tfs;
+        let design = OuterDesign {
+            c_w: rational("cw", cn, cd, &paper.c_w)?,
+            q: rational("q", qn, qd, &paper.q)?,
+            p_n: rational("pn", pn, pd, &paper.p_n)?,
+        };
+        certify(&design).map_err(usage)?
+    } else {
+        certify_paper(jn, kf, tau_f, kw, tau_w).map_err(usage)?
+    };
+    if json {
+        let text = serde_json::to_string_pretty(&certificate)
+            .map_err(|e| AppError::Usage(format!("internal: {e}")))?;
+        println!("{text}");
+    } else {
+        println!("{certificate}");
+    }
+    Ok(if certificate.certified {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+fn run_command(command: Command) -> Result<(), AppError> {
+    match command {
+        Command::Passivity { .. } => Ok(()),
         Command::Vehicle { urdf, params, json } => vehicle(&urdf, params.as_deref(), json),
         Command::Optimality { vehicle, mu, json } => optimality(&vehicle, mu, json),
+        Command::Reproduce {
+            which,
+            out,
+            scenarios,
+            quick,
+            quiet,
+        } => {
+            let which = match which {
+                WhichArg::Test1 => Which::Test1,
+                WhichArg::Test2 => Which::Test2,
+                WhichArg::All => Which::All,
+            };
+            let report = reproduce(&scenarios, &out, which, quick, quiet)?;
+            let reproduced = report.claims.iter().filter(|c| c.reproduced).count();
+            println!(
+                "{} runs in {:.1} s; {reproduced} of {} claims reproduced; wrote {}",
+                report.test1.len() + report.test2.len(),
+                report.wall_time_s,
+                report.claims.len(),
+                out.join("report.md").display()
+            );
+            Ok(())
+        }
         Command::Run {
             scenario,
             out,
@@ -114,7 +267,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
-fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliError> {
+fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppError> {
     let model = VehicleModel::load(urdf, params)?;
     let statics = model.static_wheel_loads_n();
     let settled = settled_wheel_loads_n(&model, 0.001, 3.0, 0.8);
@@ -194,10 +347,10 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), CliErro
 const OPTIMALITY_SPEEDS_MPS: [f64; 7] = [1.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0];
 const OPTIMALITY_TORQUES_NM: [f64; 7] = [-600.0, -300.0, -100.0, 100.0, 300.0, 600.0, 1000.0];
 
-fn optimality(urdf: &Path, mu: f64, json: bool) -> Result<(), CliError> {
+fn optimality(urdf: &Path, mu: f64, json: bool) -> Result<(), AppError> {
     let model = VehicleModel::load(urdf, None)?;
     if !(mu.is_finite() && mu > 0.0) {
-        return Err(CliError::Usage(format!(
+        return Err(AppError::Usage(format!(
             "--mu {mu}: must be a finite number > 0"
         )));
     }
@@ -280,29 +433,21 @@ fn run_scenario(
     out: &Path,
     overrides: &[String],
     quiet: bool,
-) -> Result<Summary, CliError> {
-    let scenario = Scenario::load(file, overrides)?;
-    let sim = Simulation::new(&scenario)?;
-    std::fs::create_dir_all(out).map_err(|source| CliError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;
-    let log = TimeSeriesWriter::create(&out.join("timeseries.csv"), sim.model.wheels.len(), every)?;
+) -> Result<Summary, AppError> {
+    let spec = RunSpec {
+        scenario: file.to_path_buf(),
+        overrides: overrides.to_vec(),
+        out: out.to_path_buf(),
+        label: file
+            .file_stem()
+            .map_or(String::new(), |s| s.to_string_lossy().into_owned()),
+    };
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new(sim.steps_total())
+        ProgressBar::new(0)
     };
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_message(scenario.name.clone());
-    let started = Instant::now();
-    let sim = run_headless(sim, Some(log), 1000, |done| bar.set_position(done))?;
+    let summary = run_one(&spec, &bar, &|_| {})?;
     bar.finish_and_clear();
-    let summary = Summary::of(&sim, &scenario.name, started.elapsed().as_secs_f64());
-    summary.write(&out.join("summary.json"))?;
     Ok(summary)
 }

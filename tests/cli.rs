@@ -333,3 +333,65 @@ fn scenario_errors() {
     ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
 }
+
+#[test]
+fn passivity_certificate_exit_codes() {
+    let ok = evsim(&["passivity"]);
+    assert_eq!(ok.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&ok.stdout).contains("CERTIFIED"));
+    let json = evsim(&["passivity", "--json"]);
+    let v: serde_json::Value =
+        serde_json::from_slice(&json.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["certified"], true);
+    // K_f ≥ 1 makes F unstable; a C_w whose real part goes negative is not passive.
+    assert_eq!(evsim(&["passivity", "--kf", "1.2"]).status.code(), Some(2));
+    assert_eq!(
+        evsim(&["passivity", "--cw-num", "1", "--cw-den", "1,1,1"])
+            .status
+            .code(),
+        Some(2)
+    );
+    // The paper's C_w given as coefficients certifies like the gains.
+    assert_eq!(
+        evsim(&["passivity", "--cw-num", "125,500", "--cw-den", "0.15,1"])
+            .status
+            .code(),
+        Some(0)
+    );
+    assert_one_line_error(
+        &evsim(&["passivity", "--cw-num", "1,2,3", "--cw-den", "1,1"]),
+        &["--cw-num", "improper"],
+    );
+    assert_one_line_error(
+        &evsim(&["passivity", "--q-num", "1"]),
+        &["--q-num", "--q-den"],
+    );
+}
+
+#[test]
+fn optimality_gap_is_small_and_never_negative() {
+    let out = evsim(&[
+        "optimality",
+        "--json",
+        "--vehicle",
+        repo()
+            .join("models/three_wheel_ev.urdf")
+            .to_str()
+            .unwrap_or_default(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let rows = v["rows"].as_array().cloned().unwrap_or_default();
+    assert_eq!(rows.len(), 49);
+    for r in rows {
+        let gap = r["gap_w"].as_f64().unwrap_or(f64::NAN);
+        // The exact optimum is never worse than the practical algorithm (gap ≥ 0).
+        assert!(gap >= 0.0, "{r}");
+        assert!(r["gap_pct"].as_f64().unwrap_or(f64::NAN) < 1.0, "{r}");
+    }
+}

@@ -624,6 +624,7 @@ mod tests {
                 j_m_kgm2: 0.060,
                 torque_limit_nm: None,
                 current_limit_a: None,
+                power_limit_w: None,
             },
             gear_ratio: 1.0,
         }
@@ -642,6 +643,7 @@ mod tests {
                 j_m_kgm2: 0.096,
                 torque_limit_nm: None,
                 current_limit_a: None,
+                power_limit_w: None,
             },
             gear_ratio: 5.033,
         }

@@ -28,6 +28,9 @@ pub struct Scenario {
     /// Its parameter file (default: the URDF path with extension `.toml`).
     #[serde(default)]
     pub params: Option<PathBuf>,
+    /// `key=value` overrides of the parameter file, e.g. `"motors.rear.power_limit_w = 13000"`.
+    #[serde(default)]
+    pub vehicle_overrides: Vec<String>,
     /// Control period, which is also the physics step, s (default 0.001, the paper's).
     #[serde(default = "default_period")]
     pub control_period_s: f64,
@@ -387,7 +390,12 @@ impl Scenario {
             let mut table: toml::Table = toml::from_str(text)
                 .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?;
             for assignment in overrides {
-                apply_override(&mut table, assignment)?;
+                evsim_vehicle::apply_toml_override(&mut table, assignment).map_err(|reason| {
+                    SimError::Override {
+                        assignment: assignment.clone(),
+                        reason,
+                    }
+                })?;
             }
             toml::Value::Table(table)
                 .try_into()
@@ -466,37 +474,6 @@ impl Scenario {
             scenario: self,
         })
     }
-}
-
-/// Sets `a.b.c = value` in a TOML table; `value` is read as TOML, or as a string if it is not.
-fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), SimError> {
-    let err = |reason: &str| SimError::Override {
-        assignment: assignment.to_string(),
-        reason: reason.to_string(),
-    };
-    let (key, raw) = assignment
-        .split_once('=')
-        .ok_or_else(|| err("expected key=value"))?;
-    let key = key.trim();
-    let value = toml::from_str::<toml::Table>(&format!("v = {}", raw.trim()))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(raw.trim().to_string()));
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts
-        .pop()
-        .filter(|k| !k.is_empty())
-        .ok_or_else(|| err("empty key"))?;
-    let mut node = table;
-    for part in parts {
-        node = node
-            .entry(part)
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .ok_or_else(|| err(&format!("`{part}` is not a table")))?;
-    }
-    node.insert(last.to_string(), value);
-    Ok(())
 }
 
 #[cfg(test)]
@@ -580,24 +557,5 @@ mod tests {
         assert!(err("time_s,speed_mps\n0,0\n1\n").contains("line 3"));
         assert!(err("time_s,speed_mps\n0,0\n0,1\n").contains("increase"));
         assert!(err("time_s,speed_mps\n0,-1\n").contains(">= 0"));
-    }
-
-    #[test]
-    fn overrides_set_nested_values() {
-        let mut t: toml::Table = match toml::from_str("a = 1\n[b]\nc = 2\n") {
-            Ok(t) => t,
-            Err(e) => panic!("{e}"),
-        };
-        for a in ["a=3", "b.c=0.5", "b.d=\"x\"", "e.f=word"] {
-            if let Err(e) = apply_override(&mut t, a) {
-                panic!("{e}");
-            }
-        }
-        assert_eq!(t["a"].as_integer(), Some(3));
-        assert_eq!(t["b"]["c"].as_float(), Some(0.5));
-        assert_eq!(t["b"]["d"].as_str(), Some("x"));
-        assert_eq!(t["e"]["f"].as_str(), Some("word"));
-        assert!(apply_override(&mut t, "a.x=1").is_err());
-        assert!(apply_override(&mut t, "novalue").is_err());
     }
 }

@@ -90,7 +90,11 @@ pub struct Simulation {
 impl Simulation {
     /// Loads the vehicle of a resolved scenario and places it at rest (or at its initial speed).
     pub fn new(scenario: &ResolvedScenario) -> Result<Self, SimError> {
-        let base = VehicleModel::load(&scenario.urdf, scenario.params.as_deref())?;
+        let base = VehicleModel::load_with_overrides(
+            &scenario.urdf,
+            scenario.params.as_deref(),
+            &scenario.scenario.vehicle_overrides,
+        )?;
         let model = base
             .with_payload(scenario.scenario.payload_kg)
             .map_err(|e| e.in_file(&scenario.file))?;
@@ -153,6 +157,15 @@ impl Simulation {
             model,
             world,
         };
+        // The scene starts in static equilibrium: the contacts of "step 0" are the static loads
+        // on the road's friction, so the first observation and log row are not empty.
+        let statics = sim.model.static_wheel_loads_n();
+        for (i, sample) in sim.wheels.iter_mut().enumerate() {
+            let x = sim.world.wheel_contact_x_m(&sim.model, i);
+            sample.contact.fz_n = statics[i];
+            sample.contact.contact_x_ws_m = x;
+            sample.contact.mu = sim.friction.mu_at(0.0, x);
+        }
         sim.measure_wheels();
         sim
     }

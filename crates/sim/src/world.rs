@@ -54,6 +54,12 @@ pub struct PhysicsSettings {
     /// Joint formulation (default `impulse`).
     #[serde(default)]
     pub joints: JointFormulation,
+    /// Keep the chassis in the x–z plane (no lateral motion, roll or yaw; pitch and heave stay
+    /// free), as the paper's longitudinal model. Default false: full 3D. Without a driver that
+    /// steers, a vehicle whose rear wheel spins on ice loses its lateral grip (combined slip) and
+    /// spins out, which the paper's tests do not study.
+    #[serde(default)]
+    pub longitudinal_only: bool,
     /// Physics sub-steps per control period (default 1).
     #[serde(default = "one")]
     pub substeps: u32,
@@ -80,6 +86,7 @@ impl Default for PhysicsSettings {
     fn default() -> Self {
         Self {
             joints: JointFormulation::default(),
+            longitudinal_only: false,
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
             steer_damping_nms_per_rad: steer_damping(),
@@ -184,11 +191,18 @@ impl VehicleWorld {
                 body_props.mass_kg,
                 body_props.inertia_ls,
             );
-            let body = RigidBodyBuilder::dynamic()
+            let mut builder = RigidBodyBuilder::dynamic()
                 .pose(pose_of(&(chassis_pose * link.pose_cs)))
                 .additional_mass_properties(mprops)
-                .can_sleep(false)
-                .build();
+                .can_sleep(false);
+            if i == 0 && settings.longitudinal_only {
+                builder = builder.locked_axes(
+                    LockedAxes::TRANSLATION_LOCKED_Y
+                        | LockedAxes::ROTATION_LOCKED_X
+                        | LockedAxes::ROTATION_LOCKED_Z,
+                );
+            }
+            let body = builder.build();
             bodies.push(world.bodies.insert(body));
         }
         for (i, link) in model.links.iter().enumerate() {
@@ -326,6 +340,13 @@ impl VehicleWorld {
             omega_w: (rb.angvel() - carrier.angvel()).dot(axle),
             centre_vel: rb.linvel(),
         }
+    }
+
+    /// Road distance (world x) of a wheel's nominal contact point, m.
+    pub fn wheel_contact_x_m(&self, model: &VehicleModel, wheel: usize) -> f64 {
+        let f = self.wheel_frame(model, wheel);
+        let down = (-Vector::Z + f.axle * f.axle.z).normalize_or_zero();
+        (f.centre + down * model.wheels[wheel].radius_m).x
     }
 
     /// Measures a wheel.

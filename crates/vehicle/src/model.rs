@@ -136,6 +136,15 @@ pub fn default_params_path(urdf: &Path) -> PathBuf {
 impl VehicleModel {
     /// Loads a URDF and its parameter file (default: beside the URDF, `.toml`).
     pub fn load(urdf: &Path, params: Option<&Path>) -> Result<Self, VehicleError> {
+        Self::load_with_overrides(urdf, params, &[])
+    }
+
+    /// [`VehicleModel::load`] with `key=value` overrides of the parameter file.
+    pub fn load_with_overrides(
+        urdf: &Path,
+        params: Option<&Path>,
+        overrides: &[String],
+    ) -> Result<Self, VehicleError> {
         let params_path = params.map_or_else(|| default_params_path(urdf), Path::to_path_buf);
         let text = std::fs::read_to_string(urdf).map_err(|source| VehicleError::Io {
             file: urdf.to_path_buf(),
@@ -145,7 +154,7 @@ impl VehicleModel {
             file: urdf.to_path_buf(),
             message: e.to_string().replace('\n', " "),
         })?;
-        let params = VehicleParams::load(&params_path)?;
+        let params = VehicleParams::load(&params_path, overrides)?;
         Self::compile(&robot, urdf, &params, &params_path)
     }
 

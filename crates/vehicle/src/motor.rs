@@ -39,6 +39,9 @@ pub struct PmsmParams {
     /// Cap on the armature current magnitude √(I_d² + I_q²) in A; `None` = unlimited.
     #[serde(default)]
     pub current_limit_a: Option<f64>,
+    /// Cap on the mechanical power |T_m ω_m| in W (|T_m| ≤ P/|ω_m|); `None` = unlimited.
+    #[serde(default)]
+    pub power_limit_w: Option<f64>,
 }
 
 impl PmsmParams {
@@ -62,6 +65,9 @@ impl PmsmParams {
         }
         if let Some(i) = self.current_limit_a {
             check_positive("current_limit_a", i)?;
+        }
+        if let Some(pw) = self.power_limit_w {
+            check_positive("power_limit_w", pw)?;
         }
         Ok(())
     }
@@ -198,7 +204,8 @@ pub fn operating_point(
 
 /// Applies the optional limits and returns the operating point actually delivered.
 ///
-/// |T| is clamped to `torque_limit_nm`. Then, if `current_limit_a` is set and the current
+/// |T| is clamped to `torque_limit_nm` and to `power_limit_w`/|ω_m|. Then, if `current_limit_a`
+/// is set and the current
 /// magnitude exceeds it, |T| is reduced by bisection (I_od kept) to the largest value that fits;
 /// if even T = 0 does not fit, T = 0 and I_od is scaled toward 0 the same way. If the iron-loss
 /// current alone (T = 0, I_od = 0) exceeds the limit, that point is returned, over the limit.
@@ -209,10 +216,11 @@ pub fn limited_operating_point(
     i_od_cmd_a: f64,
     omega_m_radps: f64,
 ) -> PmsmOperatingPoint {
-    let torque_nm = match p.torque_limit_nm {
-        Some(t_max) => torque_cmd_nm.max(-t_max).min(t_max),
-        None => torque_cmd_nm,
-    };
+    let t_max = p.torque_limit_nm.unwrap_or(f64::INFINITY).min(
+        p.power_limit_w
+            .map_or(f64::INFINITY, |pw| pw / omega_m_radps.abs()),
+    );
+    let torque_nm = torque_cmd_nm.clamp(-t_max, t_max);
     let i_od_a = p.clamp_flux_current(i_od_cmd_a);
     let requested = operating_point(p, torque_nm, i_od_a, omega_m_radps);
     let Some(i_max_a) = p.current_limit_a else {
@@ -322,6 +330,7 @@ mod tests {
             j_m_kgm2: 0.060,
             torque_limit_nm: None,
             current_limit_a: None,
+            power_limit_w: None,
         }
     }
 
@@ -337,6 +346,7 @@ mod tests {
             j_m_kgm2: 0.096,
             torque_limit_nm: None,
             current_limit_a: None,
+            power_limit_w: None,
         }
     }
 
@@ -473,6 +483,27 @@ mod tests {
         let op = operating_point(&q, 10.0, -1e6, 50.0);
         assert!(close(op.i_od_a, -0.95 * 0.126 / 0.001, 1e-12));
         assert!(op.p_in_w.is_finite());
+    }
+
+    #[test]
+    fn power_limit_caps_the_mechanical_power() {
+        let p = PmsmParams {
+            power_limit_w: Some(4000.0),
+            ..front()
+        };
+        // 4 kW at 100 rad/s allows 40 N m; at rest the cap does not bind.
+        let op = limited_operating_point(&p, 60.0, 0.0, 100.0);
+        assert!((op.torque_nm - 40.0).abs() < 1e-12);
+        assert!((op.p_m_w - 4000.0).abs() < 1e-9);
+        assert_eq!(
+            limited_operating_point(&p, -60.0, 0.0, -100.0).torque_nm,
+            -40.0
+        );
+        assert_eq!(limited_operating_point(&p, 60.0, 0.0, 0.0).torque_nm, 60.0);
+        assert_eq!(
+            limited_operating_point(&p, 30.0, 0.0, 100.0).torque_nm,
+            30.0
+        );
     }
 
     #[test]

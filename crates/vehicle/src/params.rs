@@ -88,16 +88,34 @@ impl AeroParams {
 }
 
 impl VehicleParams {
-    /// Reads and validates a parameter file.
-    pub fn load(path: &Path) -> Result<Self, VehicleError> {
+    /// Reads and validates a parameter file, after applying `key=value` overrides.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, VehicleError> {
         let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
             file: path.to_path_buf(),
             source,
         })?;
-        let params: Self = toml::from_str(&text).map_err(|e| VehicleError::Parse {
+        let parse_err = |message: String| VehicleError::Parse {
             file: path.to_path_buf(),
-            message: toml_error_message(&text, &e),
-        })?;
+            message,
+        };
+        let params: Self = if overrides.is_empty() {
+            toml::from_str(&text).map_err(|e| parse_err(toml_error_message(&text, &e)))?
+        } else {
+            let mut table: toml::Table =
+                toml::from_str(&text).map_err(|e| parse_err(toml_error_message(&text, &e)))?;
+            for assignment in overrides {
+                crate::apply_toml_override(&mut table, assignment)
+                    .map_err(|reason| parse_err(format!("override `{assignment}`: {reason}")))?;
+            }
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    parse_err(format!(
+                        "after overrides {overrides:?}: {}",
+                        e.message().replace('\n', " ")
+                    ))
+                })?
+        };
         params.validate().map_err(|e| e.in_file(path))?;
         Ok(params)
     }

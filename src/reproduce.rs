@@ -1,0 +1,649 @@
+//! `evsim reproduce`: the paper's Test 1 (Methods 1–4) and Test 2 (Strategies S1–S4) run in
+//! parallel, measured, compared with the paper's numbers and claims, written up as
+//! `report.md` / `report.json` with the figures.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use evsim_sim::Scenario;
+
+use crate::AppError;
+use crate::runner::{RunSpec, run_all, run_dir};
+use crate::series::Series;
+
+/// Which tests to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which {
+    /// Test 1 only.
+    Test1,
+    /// Test 2 only.
+    Test2,
+    /// Both.
+    All,
+}
+
+/// Test 1's methods and Test 2's strategies: (scenario key, label).
+pub const METHODS: [(&str, &str); 4] = [
+    ("m1", "Method 1"),
+    ("m2", "Method 2"),
+    ("m3", "Method 3"),
+    ("m4", "Method 4"),
+];
+/// See [`METHODS`].
+pub const STRATEGIES: [(&str, &str); 7] = [
+    ("s1a", "S1-A"),
+    ("s1b", "S1-B"),
+    ("s2a", "S2-A"),
+    ("s2b", "S2-B"),
+    ("s3", "S3"),
+    ("s4a", "S4-A"),
+    ("s4b", "S4-B"),
+];
+
+/// Simulated duration of Test 2 in `--quick` mode (the first two friction drops), s.
+pub const QUICK_TEST2_S: f64 = 400.0;
+
+/// The paper's numbers (`scenarios/paper.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperValues {
+    /// Test 1.
+    pub test1: PaperTest1,
+    /// Test 2.
+    pub test2: PaperTest2,
+}
+
+/// The paper's Test 1 numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperTest1 {
+    /// Window of Fig. 8, s.
+    pub window_s: [f64; 2],
+    /// Energy per method, Wh.
+    pub energy_wh: BTreeMap<String, f64>,
+}
+
+/// The paper's Test 2 numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperTest2 {
+    /// Reduction of S3 against S1-A, %.
+    pub s3_reduction_vs_s1a_pct: f64,
+    /// Energy per strategy, Wh.
+    pub energy_wh: BTreeMap<String, f64>,
+}
+
+impl PaperValues {
+    /// Reads the file.
+    pub fn load(path: &Path) -> Result<Self, AppError> {
+        let text = std::fs::read_to_string(path).map_err(AppError::io(path))?;
+        toml::from_str(&text).map_err(|e| AppError::Format {
+            path: path.to_path_buf(),
+            message: evsim_vehicle::toml_error_message(&text, &e),
+        })
+    }
+}
+
+/// The measured numbers of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// Key (`m1`, `s3`, …).
+    pub key: String,
+    /// Label (`Method 1`, `S3`, …).
+    pub label: String,
+    /// Σ∫P_in dt, Wh.
+    pub energy_wh: f64,
+    /// The paper's energy, Wh.
+    pub paper_energy_wh: Option<f64>,
+    /// Distance, m.
+    pub distance_m: f64,
+    /// RMS speed error, m/s.
+    pub rms_speed_error_mps: f64,
+    /// Final SOC.
+    pub final_soc: f64,
+    /// Mean of the slip index (33) over the Test 1 window (Test 1 only).
+    pub slip_index_mean: Option<f64>,
+    /// Max of the slip index (33) over the window.
+    pub slip_index_max: Option<f64>,
+    /// Max front-wheel slip (wheels 1, 2) in the window.
+    pub front_slip_max: Option<f64>,
+    /// Max rear-wheel slip (wheel 3) in the window.
+    pub rear_slip_max: Option<f64>,
+    /// Worst joint error of the run, m.
+    pub max_joint_error_m: f64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+}
+
+/// One claim of the paper, checked against our numbers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Claim {
+    /// The claim as the paper makes it.
+    pub claim: String,
+    /// How it is decided, with our numbers.
+    pub evidence: String,
+    /// Whether our numbers reproduce it.
+    pub reproduced: bool,
+}
+
+/// Everything `report.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Shortened runs (`--quick`): not comparable with the paper.
+    pub quick: bool,
+    /// Test 1 runs.
+    pub test1: Vec<RunMetrics>,
+    /// Test 2 runs.
+    pub test2: Vec<RunMetrics>,
+    /// Energy reduction of S3 against S1-A, %.
+    pub s3_reduction_vs_s1a_pct: Option<f64>,
+    /// The claims.
+    pub claims: Vec<Claim>,
+    /// Wall time of all runs, s.
+    pub wall_time_s: f64,
+}
+
+/// The runs of a reproduction.
+pub fn plan(scenarios: &Path, out: &Path, which: Which, quick: bool) -> Vec<(String, RunSpec)> {
+    let mut specs = Vec::new();
+    if which != Which::Test2 {
+        for (key, label) in METHODS {
+            specs.push((
+                "test1".to_string(),
+                RunSpec {
+                    scenario: scenarios.join("test1.toml"),
+                    overrides: vec![format!("controller.method=\"{key}\"")],
+                    out: run_dir(out, "test1", key),
+                    label: format!("Test 1 {label}"),
+                },
+            ));
+        }
+    }
+    if which != Which::Test1 {
+        for (key, label) in STRATEGIES {
+            let mut overrides = vec![format!("controller.strategy=\"{key}\"")];
+            if quick {
+                overrides.push(format!("duration_s={QUICK_TEST2_S}"));
+            }
+            specs.push((
+                "test2".to_string(),
+                RunSpec {
+                    scenario: scenarios.join("test2.toml"),
+                    overrides,
+                    out: run_dir(out, "test2", key),
+                    label: format!("Test 2 {label}"),
+                },
+            ));
+        }
+    }
+    specs
+}
+
+/// Runs the reproduction into `out` and writes the report and the figures.
+pub fn reproduce(
+    scenarios: &Path,
+    out: &Path,
+    which: Which,
+    quick: bool,
+    quiet: bool,
+) -> Result<Report, AppError> {
+    let paper = PaperValues::load(&scenarios.join("paper.toml"))?;
+    let specs = plan(scenarios, out, which, quick);
+    let started = std::time::Instant::now();
+    let runs: Vec<RunSpec> = specs.iter().map(|(_, s)| s.clone()).collect();
+    let summaries = run_all(&runs, quiet)?;
+    let wall_time_s = started.elapsed().as_secs_f64();
+
+    let mut test1 = Vec::new();
+    let mut test2 = Vec::new();
+    let mut data: BTreeMap<String, Series> = BTreeMap::new();
+    for ((test, spec), summary) in specs.iter().zip(&summaries) {
+        let path = spec.out.join("timeseries.csv");
+        let series = Series::read(&path)?;
+        let key = spec
+            .out
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        let label = METHODS
+            .iter()
+            .chain(&STRATEGIES)
+            .find(|(k, _)| *k == key)
+            .map_or(key.clone(), |(_, l)| l.to_string());
+        let window = (test == "test1").then_some(paper.test1.window_s);
+        let table = if test == "test1" {
+            &paper.test1.energy_wh
+        } else {
+            &paper.test2.energy_wh
+        };
+        let m = metrics(
+            &key,
+            &label,
+            summary,
+            &series,
+            &path,
+            window,
+            table.get(&key).copied(),
+        )?;
+        if test == "test1" {
+            test1.push(m);
+        } else {
+            test2.push(m);
+        }
+        data.insert(key, series);
+    }
+    let s3_reduction_vs_s1a_pct = energy(&test2, "s1a")
+        .zip(energy(&test2, "s3"))
+        .map(|(a, s3)| 100.0 * (a - s3) / a);
+    let mut claims = Vec::new();
+    if !test1.is_empty() {
+        claims.extend(test1_claims(&test1, &data, &paper, out)?);
+    }
+    if !test2.is_empty() {
+        claims.extend(test2_claims(
+            &test2,
+            &data,
+            &paper,
+            s3_reduction_vs_s1a_pct,
+            out,
+        )?);
+    }
+    let report = Report {
+        quick,
+        test1,
+        test2,
+        s3_reduction_vs_s1a_pct,
+        claims,
+        wall_time_s,
+    };
+    // Wheel surface speeds in Fig. 7 use the vehicle's (first) wheel radius.
+    let first = Scenario::load(&specs[0].1.scenario, &[])?;
+    let model = evsim_vehicle::VehicleModel::load(&first.urdf, first.params.as_deref())?;
+    let radius_m = model.wheels.first().map_or(1.0, |w| w.radius_m);
+    let figures = crate::plots::draw_all(out, &report, &data, paper.test1.window_s, radius_m)?;
+    write_report(out, &report, &figures)?;
+    Ok(report)
+}
+
+fn energy(runs: &[RunMetrics], key: &str) -> Option<f64> {
+    runs.iter().find(|r| r.key == key).map(|r| r.energy_wh)
+}
+
+fn metrics(
+    key: &str,
+    label: &str,
+    s: &evsim_sim::output::Summary,
+    series: &Series,
+    path: &Path,
+    window: Option<[f64; 2]>,
+    paper_energy_wh: Option<f64>,
+) -> Result<RunMetrics, AppError> {
+    let (mut slip_index_mean, mut slip_index_max, mut front_slip_max, mut rear_slip_max) =
+        (None, None, None, None);
+    if let Some(w) = window {
+        let index = slip_index_in_window(series, path, w)?;
+        let t = series.col("t_s", path)?;
+        let in_window = |i: &usize| t[*i] >= w[0] && t[*i] <= w[1];
+        let max_of = |col: &[f64]| {
+            (0..t.len())
+                .filter(in_window)
+                .map(|i| col[i])
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        if !index.is_empty() {
+            slip_index_mean = Some(index.iter().sum::<f64>() / index.len() as f64);
+            slip_index_max = Some(index.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            front_slip_max = Some(
+                max_of(series.col("lambda1", path)?).max(max_of(series.col("lambda2", path)?)),
+            );
+            rear_slip_max = Some(max_of(series.col("lambda3", path)?));
+        }
+    }
+    Ok(RunMetrics {
+        key: key.to_string(),
+        label: label.to_string(),
+        energy_wh: s.energy_wh,
+        paper_energy_wh,
+        distance_m: s.distance_m,
+        rms_speed_error_mps: s.rms_speed_error_mps,
+        final_soc: s.final_soc,
+        slip_index_mean,
+        slip_index_max,
+        front_slip_max,
+        rear_slip_max,
+        max_joint_error_m: s.max_joint_error_m,
+        wall_time_s: s.wall_time_s,
+    })
+}
+
+fn claim(claim: &str, evidence: String, reproduced: bool) -> Claim {
+    Claim {
+        claim: claim.to_string(),
+        evidence,
+        reproduced,
+    }
+}
+
+fn get<'a>(runs: &'a [RunMetrics], key: &str) -> Result<&'a RunMetrics, AppError> {
+    runs.iter()
+        .find(|r| r.key == key)
+        .ok_or_else(|| AppError::Usage(format!("internal: run `{key}` missing")))
+}
+
+/// The slip index (33) of a run at every logged sample of the window.
+fn slip_index_in_window(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<f64>, AppError> {
+    let t = s.col("t_s", path)?;
+    let l = [
+        s.col("lambda1", path)?,
+        s.col("lambda2", path)?,
+        s.col("lambda3", path)?,
+    ];
+    Ok((0..t.len())
+        .filter(|i| t[*i] >= t0 && t[*i] <= t1)
+        .map(|i| (l[0][i] + l[1][i] + l[2][i]) / 3.0)
+        .collect())
+}
+
+fn test1_claims(
+    runs: &[RunMetrics],
+    data: &BTreeMap<String, Series>,
+    paper: &PaperValues,
+    out: &Path,
+) -> Result<Vec<Claim>, AppError> {
+    let [m1, m2, m3, m4] = ["m1", "m2", "m3", "m4"].map(|k| get(runs, k));
+    let (m1, m2, m3, m4) = (m1?, m2?, m3?, m4?);
+    let mean = |r: &RunMetrics| r.slip_index_mean.unwrap_or(f64::NAN);
+    let mut claims = Vec::new();
+    let worst_suppressed = mean(m3).max(mean(m4));
+    let least_slipping = mean(m1).min(mean(m2));
+    claims.push(claim(
+        "Methods 1 and 2 slip seriously when accelerating on the low-friction road; Methods 3 and 4 considerably suppress the slip (Fig. 7, 8)",
+        format!(
+            "mean slip index (33) in the window: M1 {:.3}, M2 {:.3}, M3 {:.3}, M4 {:.3}; criterion: min(M1, M2) > 2 max(M3, M4)",
+            mean(m1), mean(m2), mean(m3), mean(m4)
+        ),
+        least_slipping > 2.0 * worst_suppressed,
+    ));
+    let (f2, r2) = (
+        m2.front_slip_max.unwrap_or(f64::NAN),
+        m2.rear_slip_max.unwrap_or(f64::NAN),
+    );
+    claims.push(claim(
+        "Method 2 (equal ratios) slips mainly at the front wheels",
+        format!("max slip in the window: front {f2:.3}, rear {r2:.3}"),
+        f2 > r2,
+    ));
+    let (f1, r1) = (
+        m1.front_slip_max.unwrap_or(f64::NAN),
+        m1.rear_slip_max.unwrap_or(f64::NAN),
+    );
+    claims.push(claim(
+        "Method 1 (more torque to the rear) slips mainly at the rear wheel",
+        format!("max slip in the window: front {f1:.3}, rear {r1:.3}"),
+        r1 > f1,
+    ));
+    let window = paper.test1.window_s;
+    let series = |k: &str| -> Result<Vec<f64>, AppError> {
+        let s = data
+            .get(k)
+            .ok_or_else(|| AppError::Usage(format!("internal: series `{k}` missing")))?;
+        slip_index_in_window(s, &run_dir(out, "test1", k).join("timeseries.csv"), window)
+    };
+    let (s1, s2, s3, s4) = (series("m1")?, series("m2")?, series("m3")?, series("m4")?);
+    let n = s1.len().min(s2.len()).min(s3.len()).min(s4.len());
+    let larger = (0..n)
+        .filter(|i| s1[*i].min(s2[*i]) > s3[*i].max(s4[*i]))
+        .count();
+    let fraction = larger as f64 / n.max(1) as f64;
+    claims.push(claim(
+        "In 65.8-69.8 s the average slip ratios of Methods 1 and 2 are always larger than those of Methods 3 and 4 (Fig. 8)",
+        format!(
+            "larger in {larger} of {n} logged samples ({:.1} %); criterion: at least 95 % (at the very start of the window all four are near zero)",
+            100.0 * fraction
+        ),
+        fraction >= 0.95,
+    ));
+    claims.push(claim(
+        "Method 4's anti-slip performance is almost that of Method 3",
+        format!(
+            "mean slip index M4 {:.3} vs M3 {:.3}; criterion: M4 <= 1.5 M3",
+            mean(m4),
+            mean(m3)
+        ),
+        mean(m4) <= 1.5 * mean(m3),
+    ));
+    let e = [m1, m2, m3, m4].map(|r| r.energy_wh);
+    claims.push(claim(
+        "Energy: Method 1 > Method 2 > Method 3 > Method 4; Method 4 is the best (Fig. 9(a))",
+        format!("{:.2} > {:.2} > {:.2} > {:.2} Wh?", e[0], e[1], e[2], e[3]),
+        e[0] > e[1] && e[1] > e[2] && e[2] > e[3],
+    ));
+    Ok(claims)
+}
+
+fn test2_claims(
+    runs: &[RunMetrics],
+    data: &BTreeMap<String, Series>,
+    paper: &PaperValues,
+    reduction: Option<f64>,
+    out: &Path,
+) -> Result<Vec<Claim>, AppError> {
+    let e = |k: &str| get(runs, k).map(|r| r.energy_wh);
+    let mut claims = Vec::new();
+    for (a, b, la, lb) in [
+        ("s1a", "s1b", "S1-A", "S1-B"),
+        ("s2a", "s2b", "S2-A", "S2-B"),
+        ("s4a", "s4b", "S4-A", "S4-B"),
+    ] {
+        let (ea, eb) = (e(a)?, e(b)?);
+        claims.push(claim(
+            &format!("{lb} (loss-minimising flux current) uses less energy than {la} (I_d = 0)"),
+            format!("{lb} {eb:.2} Wh vs {la} {ea:.2} Wh"),
+            eb < ea,
+        ));
+    }
+    let s3 = e("s3")?;
+    let others: Vec<(String, f64)> = runs
+        .iter()
+        .filter(|r| r.key != "s3")
+        .map(|r| (r.label.clone(), r.energy_wh))
+        .collect();
+    let best_other = others.iter().map(|(_, v)| *v).fold(f64::INFINITY, f64::min);
+    claims.push(claim(
+        "S3 (the practical algorithm) uses the least energy of all seven strategies (Fig. 11(a))",
+        format!("S3 {s3:.2} Wh; best other {best_other:.2} Wh"),
+        s3 < best_other,
+    ));
+    let mut ours: Vec<(&str, f64)> = runs
+        .iter()
+        .map(|r| (r.label.as_str(), r.energy_wh))
+        .collect();
+    ours.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut theirs: Vec<(String, f64)> = STRATEGIES
+        .iter()
+        .filter_map(|(k, l)| paper.test2.energy_wh.get(*k).map(|v| (l.to_string(), *v)))
+        .collect();
+    theirs.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let rank = |v: &[String]| v.join(" > ");
+    let ours_rank: Vec<String> = ours.iter().map(|(l, _)| l.to_string()).collect();
+    let theirs_rank: Vec<String> = theirs.iter().map(|(l, _)| l.clone()).collect();
+    claims.push(claim(
+        "The ranking of the seven strategies by energy is the paper's",
+        format!("ours: {}; paper: {}", rank(&ours_rank), rank(&theirs_rank)),
+        ours_rank == theirs_rank,
+    ));
+    if let Some(red) = reduction {
+        let target = paper.test2.s3_reduction_vs_s1a_pct;
+        claims.push(claim(
+            &format!("S3 reduces the energy by {target} % against S1-A"),
+            format!("ours {red:.1} %; criterion: within ±25 % of the paper's figure"),
+            (red / target - 1.0).abs() <= 0.25,
+        ));
+    }
+    // SOC: S3's curve stays on top (Fig. 11(b)).
+    let soc = |k: &str| -> Result<Vec<f64>, AppError> {
+        let path = run_dir(out, "test2", k).join("timeseries.csv");
+        let s = data
+            .get(k)
+            .ok_or_else(|| AppError::Usage(format!("internal: series `{k}` missing")))?;
+        Ok(s.col("soc", &path)?.to_vec())
+    };
+    let s3_soc = soc("s3")?;
+    let mut on_top = 0;
+    let all: Vec<Vec<f64>> = STRATEGIES
+        .iter()
+        .filter(|(k, _)| *k != "s3")
+        .map(|(k, _)| soc(k))
+        .collect::<Result<_, _>>()?;
+    let n = all
+        .iter()
+        .map(Vec::len)
+        .chain([s3_soc.len()])
+        .min()
+        .unwrap_or(0);
+    for i in 0..n {
+        if all.iter().all(|o| s3_soc[i] >= o[i] - 1e-9) {
+            on_top += 1;
+        }
+    }
+    claims.push(claim(
+        "Until the end of the NEDC the SOC curve of S3 is the highest (Fig. 11(b))",
+        format!(
+            "S3's SOC is the highest (ties included) in {on_top} of {n} logged samples; final SOC S3 {:.4}",
+            s3_soc.last().copied().unwrap_or(f64::NAN)
+        ),
+        on_top == n,
+    ));
+    Ok(claims)
+}
+
+fn write_report(out: &Path, report: &Report, figures: &[PathBuf]) -> Result<(), AppError> {
+    let json_path = out.join("report.json");
+    let json = serde_json::to_string_pretty(report).map_err(|e| AppError::Format {
+        path: json_path.clone(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(&json_path, json + "\n").map_err(AppError::io(&json_path))?;
+    let md = report_markdown(report, figures, out);
+    let md_path = out.join("report.md");
+    std::fs::write(&md_path, md).map_err(AppError::io(&md_path))
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".into(), |v| format!("{v:.digits$}"))
+}
+
+/// The Markdown report.
+pub fn report_markdown(r: &Report, figures: &[PathBuf], out: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# evsim: reproduction of Tests 1 and 2\n");
+    let _ = writeln!(
+        s,
+        "Produced by `evsim reproduce`: the Table A1 vehicle in the 3D rapier model, the paper's controller gains (J_n = 34, K_f = 0.8, τ_f = 0.05, K_w = 2500, τ_w = 0.15), 1 ms control period. All runs took {:.1} s of wall time.\n",
+        r.wall_time_s
+    );
+    if r.quick {
+        let _ = writeln!(
+            s,
+            "**Quick mode**: Test 2 stops after {QUICK_TEST2_S} s of the NEDC; its numbers are not comparable with the paper's.\n"
+        );
+    }
+    if !r.test1.is_empty() {
+        let _ = writeln!(s, "## Test 1: critical driving (Methods 1–4)\n");
+        let _ = writeln!(
+            s,
+            "| method | energy [Wh] | paper [Wh] | slip index (33), mean in 65.8–69.8 s | max | max front slip | max rear slip | RMS speed error [m/s] | distance [m] |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        for m in &r.test1 {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {} | {} | {} | {} | {} | {:.3} | {:.1} |",
+                m.label,
+                m.energy_wh,
+                opt(m.paper_energy_wh, 2),
+                opt(m.slip_index_mean, 4),
+                opt(m.slip_index_max, 4),
+                opt(m.front_slip_max, 3),
+                opt(m.rear_slip_max, 3),
+                m.rms_speed_error_mps,
+                m.distance_m
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nThe paper prints no slip-index values (only Fig. 8).\n"
+        );
+    }
+    if !r.test2.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Test 2: NEDC with four low-friction periods (S1–S4)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| strategy | energy [Wh] | paper [Wh] | energy per distance [Wh/km] | final SOC | RMS speed error [m/s] | distance [m] |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for m in &r.test2 {
+            let _ = writeln!(
+                s,
+                "| {} | {:.2} | {} | {:.2} | {:.4} | {:.3} | {:.1} |",
+                m.label,
+                m.energy_wh,
+                opt(m.paper_energy_wh, 1),
+                m.energy_wh / (m.distance_m / 1000.0),
+                m.final_soc,
+                m.rms_speed_error_mps,
+                m.distance_m
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nThe claims use the energy, as the paper does; a strategy that slips more on the icy periods also falls behind the reference and covers less distance, which the per-distance column shows."
+        );
+        let _ = writeln!(
+            s,
+            "\nReduction of S3 against S1-A: ours {} %, paper 18.7 %.\n",
+            opt(r.s3_reduction_vs_s1a_pct, 1)
+        );
+    }
+    let _ = writeln!(s, "## The paper's claims\n");
+    let _ = writeln!(s, "| claim | our numbers | reproduced |");
+    let _ = writeln!(s, "|---|---|---|");
+    for c in &r.claims {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            c.claim,
+            c.evidence,
+            if c.reproduced { "yes" } else { "**no**" }
+        );
+    }
+    let _ = writeln!(s, "\n## Why our numbers differ from the paper's\n");
+    for line in DIFFERENCES {
+        let _ = writeln!(s, "- {line}");
+    }
+    let _ = writeln!(s, "\nNothing was calibrated against the paper's results.\n");
+    let _ = writeln!(s, "## Figures\n");
+    for f in figures {
+        let rel = f.strip_prefix(out).unwrap_or(f);
+        let _ = writeln!(s, "![{}]({})\n", rel.display(), rel.display());
+    }
+    s
+}
+
+/// The assumptions behind the differences, listed in the report.
+const DIFFERENCES: [&str; 9] = [
+    "The paper does not print its speed pattern for Test 1 (Fig. 7(a)); ours is designed from the text (`scenarios/test1.toml`): three drops from 0.807 to 0.250 during accelerations, the third inside the 3 m/s² acceleration of 65.8–69.8 s, which starts from rest. Absolute Test 1 energies are therefore not comparable; the orderings and the slip behaviour are.",
+    "Test 1 caps every motor's mechanical power at its rating from Section V-A (13 kW rear, 4 kW front). Without any limit Methods 1 and 2 (no DOB) wind the spinning wheels up to ~10⁴ N m and ~800 rad/s and the body overturns; the paper gives no limits, so its simulator must have had some it does not state. Test 2 runs without caps.",
+    "The friction periods of Test 2 are not given; ours are four accelerations of the NEDC at μ = 0.1 (`scenarios/test2.toml`).",
+    "The magic-formula coefficients are not given; the tyre is Pacejka's typical dry-road shape (B = 10, C = 1.9, E = 0.97), a relaxation-length tyre (0.25 m) with ε = 0.1 m/s.",
+    "C_D is not given (0.6 assumed); nor are the front track, the mass split between chassis and wheels, the chassis inertia, the tyre radial stiffness (100 kN/m) or the battery (28s NMC, 60 Ah, 0.08 Ω).",
+    "Wheel loads, pitch and load transfer come from the 3D multibody dynamics on tyre springs, not from (a1)/(a2).",
+    "Method 3's per-wheel nominal inertias are J_n,i = k_i J_n (the paper cites [23] only).",
+    "S1's printed ratios sum to 0.95; they are used as printed for the torques, and the speed is aggregated with k/Σk so the vehicle still follows the reference.",
+    "The paper's iron-loss model makes a motor at zero torque draw ω_e² Ψ_a²/R_c (3.4 kW for the rear motor at 30 m/s): the losses dominate the NEDC energy in both models.",
+];

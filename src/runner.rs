@@ -1,0 +1,100 @@
+//! Running one scenario into a folder (`timeseries.csv`, `summary.json`), and many in parallel.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use evsim_sim::app::run_headless;
+use evsim_sim::output::{Summary, TimeSeriesWriter};
+use evsim_sim::{Scenario, Simulation};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::AppError;
+
+/// One run: a scenario file, overrides, and the folder it writes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Scenario file.
+    pub scenario: PathBuf,
+    /// `key=value` overrides (as `evsim run --set`).
+    pub overrides: Vec<String>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Name shown on the progress bar.
+    pub label: String,
+}
+
+/// Steps between progress updates.
+const PROGRESS_EVERY_STEPS: u64 = 2000;
+
+fn bar_style() -> ProgressStyle {
+    ProgressStyle::with_template("{msg:>18} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+}
+
+/// Runs `spec` headless; `bar` shows its progress and `on_steps(n)` is told of every `n` steps
+/// done (for an overall bar).
+pub fn run_one(
+    spec: &RunSpec,
+    bar: &ProgressBar,
+    on_steps: &(dyn Fn(u64) + Sync),
+) -> Result<Summary, AppError> {
+    let scenario = Scenario::load(&spec.scenario, &spec.overrides)?;
+    let sim = Simulation::new(&scenario)?;
+    std::fs::create_dir_all(&spec.out).map_err(AppError::io(&spec.out))?;
+    let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;
+    let log = TimeSeriesWriter::create(
+        &spec.out.join("timeseries.csv"),
+        sim.model.wheels.len(),
+        every,
+    )?;
+    bar.set_length(sim.steps_total());
+    bar.set_style(bar_style());
+    bar.set_message(spec.label.clone());
+    let started = Instant::now();
+    let mut reported = 0;
+    let sim = run_headless(sim, Some(log), PROGRESS_EVERY_STEPS, |done| {
+        bar.set_position(done);
+        on_steps(done - reported);
+        reported = done;
+    })?;
+    bar.finish();
+    let summary = Summary::of(&sim, &scenario.name, started.elapsed().as_secs_f64());
+    summary.write(&spec.out.join("summary.json"))?;
+    Ok(summary)
+}
+
+/// Runs every spec, in parallel across the cores (rayon), with one bar per run and an overall
+/// bar; the results are in the order of `specs`. `quiet` hides the bars.
+pub fn run_all(specs: &[RunSpec], quiet: bool) -> Result<Vec<Summary>, AppError> {
+    let multi = if quiet {
+        MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
+    } else {
+        MultiProgress::new()
+    };
+    let overall = multi.add(ProgressBar::new(0));
+    overall.set_style(bar_style());
+    overall.set_message("all runs");
+    // Total steps, known once each run is set up; the overall bar grows as they start.
+    let bars: Vec<ProgressBar> = specs
+        .iter()
+        .map(|_| multi.add(ProgressBar::new(0)))
+        .collect();
+    let results: Vec<Result<Summary, AppError>> = specs
+        .par_iter()
+        .zip(bars.par_iter())
+        .map(|(spec, bar)| {
+            let scenario = Scenario::load(&spec.scenario, &spec.overrides)?;
+            let steps = (scenario.duration_s / scenario.scenario.control_period_s).round() as u64;
+            overall.inc_length(steps);
+            run_one(spec, bar, &|n| overall.inc(n))
+        })
+        .collect();
+    overall.finish();
+    results.into_iter().collect()
+}
+
+/// The folder of a run inside `out`.
+pub fn run_dir(out: &Path, test: &str, name: &str) -> PathBuf {
+    out.join(test).join(name)
+}

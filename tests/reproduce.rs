@@ -1,0 +1,92 @@
+//! The main job end to end: `evsim reproduce all` runs Test 1 and Test 2 (11 runs, about 100 s
+//! on 2 cores in release mode), and the paper's claims that this model reproduces are asserted
+//! from the produced numbers. The claims it does not reproduce are listed in the report (and in
+//! the README) with the reason; they are not asserted here.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn reproduce_all_writes_the_report_and_reproduces_the_orderings() {
+    let out = std::env::temp_dir().join(format!("evsim-reproduce-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = Command::new(env!("CARGO_BIN_EXE_evsim"))
+        .args(["reproduce", "all", "--quiet", "--out"])
+        .arg(&out)
+        .arg("--scenarios")
+        .arg(repo().join("scenarios"))
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run evsim: {e}"));
+    assert!(status.success());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("report.json: {e}"));
+    let energy = |test: &str, key: &str| -> f64 {
+        report[test]
+            .as_array()
+            .and_then(|runs| runs.iter().find(|r| r["key"] == key))
+            .and_then(|r| r["energy_wh"].as_f64())
+            .unwrap_or_else(|| panic!("{test}/{key} missing"))
+    };
+    let slip = |key: &str| -> f64 {
+        report["test1"]
+            .as_array()
+            .and_then(|runs| runs.iter().find(|r| r["key"] == key))
+            .and_then(|r| r["slip_index_mean"].as_f64())
+            .unwrap_or_else(|| panic!("slip of {key} missing"))
+    };
+    // Test 1: Method 1 > 2 > 3 > 4 in energy (Fig. 9(a)).
+    let e: Vec<f64> = ["m1", "m2", "m3", "m4"]
+        .iter()
+        .map(|k| energy("test1", k))
+        .collect();
+    assert!(
+        e[0] > e[1] && e[1] > e[2] && e[2] > e[3],
+        "Test 1 energies {e:?}"
+    );
+    // Methods 3 and 4 suppress the slip of the low-friction acceleration (Figs. 7, 8).
+    let worst_suppressed = slip("m3").max(slip("m4"));
+    assert!(
+        slip("m1").min(slip("m2")) > 2.0 * worst_suppressed,
+        "slip indices"
+    );
+    // Test 2: every B below its A (Fig. 11(a)).
+    for (a, b) in [("s1a", "s1b"), ("s2a", "s2b"), ("s4a", "s4b")] {
+        assert!(energy("test2", b) < energy("test2", a), "{b} vs {a}");
+    }
+    // S3 beats every strategy with I_d = 0 and the almost-front-drive S1-B.
+    for k in ["s1a", "s2a", "s4a", "s1b"] {
+        assert!(energy("test2", "s3") < energy("test2", k), "s3 vs {k}");
+    }
+    // Every claim is listed with its evidence; the files are there.
+    let claims = report["claims"].as_array().cloned().unwrap_or_default();
+    assert!(claims.len() >= 12);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap_or_default();
+    for needle in [
+        "| Method 4 |",
+        "| S3 |",
+        "285.60",
+        "969.6",
+        "reproduced",
+        "Why our numbers differ",
+    ] {
+        assert!(md.contains(needle), "report.md lacks `{needle}`");
+    }
+    for fig in ["fig7", "fig8", "fig9", "fig11", "fig12"] {
+        for ext in ["png", "svg"] {
+            let f = out.join("figures").join(format!("{fig}.{ext}"));
+            let size = std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0);
+            assert!(size > 10_000, "{} is missing or empty", f.display());
+        }
+    }
+    for run in ["test1/m1", "test1/m4", "test2/s3", "test2/s4b"] {
+        assert!(
+            out.join(run).join("timeseries.csv").exists()
+                && out.join(run).join("summary.json").exists()
+        );
+    }
+}
