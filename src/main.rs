@@ -354,29 +354,11 @@ fn optimality(urdf: &Path, mu: f64, json: bool) -> Result<(), AppError> {
             "--mu {mu}: must be a finite number > 0"
         )));
     }
-    let driven: Vec<&evsim_vehicle::WheelModel> =
-        model.wheels.iter().filter(|w| w.motor.is_some()).collect();
-    let drives: Vec<Drive> = driven
-        .iter()
-        .filter_map(|w| {
-            w.motor.as_ref().map(|(_, m)| Drive {
-                motor: m.clone(),
-                gear_ratio: w.gear_ratio,
-            })
-        })
-        .collect();
-    let radius = driven.iter().map(|w| w.radius_m).sum::<f64>() / driven.len().max(1) as f64;
-    let pick = |v: Vec<f64>| -> Vec<f64> {
-        model
-            .wheels
-            .iter()
-            .zip(v)
-            .filter(|(w, _)| w.motor.is_some())
-            .map(|(_, x)| x)
-            .collect()
-    };
-    let statics = pick(model.static_wheel_loads_n());
-    let transfer = pick(model.load_transfer_n_per_mps2());
+    let driven: Vec<&evsim_vehicle::WheelModel> = model.driven_wheels().collect();
+    let drives = Drive::of_vehicle(&model);
+    let radius = model.mean_driven_radius_m();
+    let statics = model.driven_only(&model.static_wheel_loads_n());
+    let transfer = model.driven_only(&model.load_transfer_n_per_mps2());
     let m_eff = model.total_mass_kg()
         + model
             .wheels

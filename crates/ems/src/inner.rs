@@ -40,6 +40,19 @@ pub struct Drive {
 }
 
 impl Drive {
+    /// The drives of a vehicle's driven wheels, in paper order.
+    pub fn of_vehicle(model: &evsim_vehicle::VehicleModel) -> Vec<Self> {
+        model
+            .driven_wheels()
+            .filter_map(|w| {
+                w.motor.as_ref().map(|(_, m)| Self {
+                    motor: m.clone(),
+                    gear_ratio: w.gear_ratio,
+                })
+            })
+            .collect()
+    }
+
     /// p_n as a float.
     fn pn(&self) -> f64 {
         f64::from(self.motor.pole_pairs)

@@ -329,22 +329,14 @@ impl EmsController {
         dt_s: f64,
         file: &Path,
     ) -> Result<Self, SimError> {
-        let driven: Vec<_> = model.wheels.iter().filter(|w| w.motor.is_some()).collect();
+        let driven: Vec<_> = model.driven_wheels().collect();
         config.validate(file, Some(driven.len()))?;
         let rules = config.rules(file)?;
         let n = driven.len();
-        let drives: Vec<Drive> = driven
-            .iter()
-            .filter_map(|w| {
-                w.motor.as_ref().map(|(_, m)| Drive {
-                    motor: m.clone(),
-                    gear_ratio: w.gear_ratio,
-                })
-            })
-            .collect();
+        let drives = Drive::of_vehicle(model);
         let gear: Vec<f64> = drives.iter().map(|d| d.gear_ratio).collect();
         // The paper has one wheel radius; with several, the mean of the driven wheels.
-        let radius_m = driven.iter().map(|w| w.radius_m).sum::<f64>() / n.max(1) as f64;
+        let radius_m = model.mean_driven_radius_m();
         let ems_err =
             |e: evsim_ems::EmsError| SimError::invalid(file, "controller", "", e.to_string());
         let body_loop = rules.speed_loop == SpeedLoop::Body;
@@ -372,18 +364,9 @@ impl EmsController {
             FluxConfig::Practical => FluxRule::Practical,
         };
         let estimator = (config.source == StateSource::Estimated).then(|| {
-            let pick = |v: Vec<f64>| -> Vec<f64> {
-                model
-                    .wheels
-                    .iter()
-                    .zip(v)
-                    .filter(|(w, _)| w.motor.is_some())
-                    .map(|(_, x)| x)
-                    .collect()
-            };
-            let static_n = pick(model.static_wheel_loads_n());
+            let static_n = model.driven_only(&model.static_wheel_loads_n());
             Estimator {
-                transfer: pick(model.load_transfer_n_per_mps2()),
+                transfer: model.driven_only(&model.load_transfer_n_per_mps2()),
                 j_eq: driven.iter().map(|w| w.equivalent_inertia_kgm2()).collect(),
                 epsilon_mps: driven.iter().map(|w| w.tyre.epsilon_mps).collect(),
                 // Before any slip is seen: the tyre model's slope on a dry road (μ = 0.8).

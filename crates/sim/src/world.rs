@@ -147,6 +147,13 @@ struct WheelFrame {
     centre_vel: Vector,
 }
 
+impl WheelFrame {
+    /// Down in the wheel plane (perpendicular to the axle): the direction of the ground ray.
+    fn down(&self) -> Vector {
+        (-Vector::Z + self.axle * self.axle.z).normalize_or_zero()
+    }
+}
+
 impl VehicleWorld {
     /// Builds the scene with the chassis at rest in its static equilibrium pose (tyre deflections
     /// from statics), moving forward at `initial_speed_mps` with rolling wheels.
@@ -345,8 +352,7 @@ impl VehicleWorld {
     /// Road distance (world x) of a wheel's nominal contact point, m.
     pub fn wheel_contact_x_m(&self, model: &VehicleModel, wheel: usize) -> f64 {
         let f = self.wheel_frame(model, wheel);
-        let down = (-Vector::Z + f.axle * f.axle.z).normalize_or_zero();
-        (f.centre + down * model.wheels[wheel].radius_m).x
+        (f.centre + f.down() * model.wheels[wheel].radius_m).x
     }
 
     /// Measures a wheel.
@@ -441,8 +447,7 @@ impl VehicleWorld {
     ) -> WheelContact {
         let w = &model.wheels[i];
         let f = self.wheel_frame(model, i);
-        // Ray from the wheel centre down in the wheel plane (perpendicular to the axle).
-        let down = (-Vector::Z + f.axle * f.axle.z).normalize_or_zero();
+        let down = f.down();
         let ground = &self.world.colliders[self.ground];
         let hit = ground.shape().cast_ray_and_get_normal(
             ground.position(),

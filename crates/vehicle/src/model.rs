@@ -283,6 +283,29 @@ impl VehicleModel {
         vec![force_n / self.wheels.len() as f64; self.wheels.len()]
     }
 
+    /// The driven wheels (those with a motor), in paper order.
+    pub fn driven_wheels(&self) -> impl Iterator<Item = &WheelModel> {
+        self.wheels.iter().filter(|w| w.motor.is_some())
+    }
+
+    /// The entries of a per-wheel vector that belong to driven wheels.
+    pub fn driven_only(&self, per_wheel: &[f64]) -> Vec<f64> {
+        self.wheels
+            .iter()
+            .zip(per_wheel)
+            .filter(|(w, _)| w.motor.is_some())
+            .map(|(_, x)| *x)
+            .collect()
+    }
+
+    /// Mean radius of the driven wheels, m: the one r of the paper's formulas.
+    pub fn mean_driven_radius_m(&self) -> f64 {
+        let (sum, n) = self
+            .driven_wheels()
+            .fold((0.0, 0usize), |(s, n), w| (s + w.radius_m, n + 1));
+        if n == 0 { 0.0 } else { sum / n as f64 }
+    }
+
     /// Index of the link of a URDF joint's child, if the joint exists.
     pub fn link_of_joint(&self, joint: &str) -> Option<usize> {
         self.links
