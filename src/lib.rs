@@ -2,6 +2,7 @@
 //! reproduction of the paper's Tests 1 and 2 with its report, and the figures. The physics,
 //! models and controllers live in the `evsim-*` crates; this is orchestration and output.
 
+pub mod bench;
 pub mod plots;
 pub mod reproduce;
 pub mod runner;
@@ -43,6 +44,9 @@ pub enum AppError {
     /// A command-line argument is out of range.
     #[error("{0}")]
     Usage(String),
+    /// A broken invariant (a bug, not bad input).
+    #[error("internal error: {0}")]
+    Internal(String),
 }
 
 impl AppError {

@@ -112,6 +112,23 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Measure a full run (default: Test 2's NEDC with S3, the proposed EMS) against the bare
+    /// rapier step of the same scene: wall time, real-time factor, µs per step, overhead, peak
+    /// memory.
+    Bench {
+        /// The scenario.
+        #[arg(long, default_value = "scenarios/test2.toml")]
+        scenario: PathBuf,
+        /// Overrides, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Where the run's time series goes (default: a folder in the system's temp dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run one scenario headless; write DIR/timeseries.csv and DIR/summary.json.
     Run {
         /// The scenario TOML file.
@@ -208,7 +225,7 @@ fn passivity(gains: [f64; 5], tfs: [TfArgs; 3], json: bool) -> Result<ExitCode, 
     };
     if json {
         let text = serde_json::to_string_pretty(&certificate)
-            .map_err(|e| AppError::Usage(format!("internal: {e}")))?;
+            .map_err(|e| AppError::Internal(e.to_string()))?;
         println!("{text}");
     } else {
         println!("{certificate}");
@@ -223,6 +240,40 @@ fn passivity(gains: [f64; 5], tfs: [TfArgs; 3], json: bool) -> Result<ExitCode, 
 fn run_command(command: Command) -> Result<(), AppError> {
     match command {
         Command::Passivity { .. } => Ok(()),
+        Command::Bench {
+            scenario,
+            overrides,
+            out,
+            json,
+        } => {
+            let out = out.unwrap_or_else(|| {
+                std::env::temp_dir().join(format!("evsim-bench-{}", std::process::id()))
+            });
+            let r = evsim::bench::bench(&scenario, &overrides, &out)?;
+            if json {
+                let text = serde_json::to_string_pretty(&r)
+                    .map_err(|e| AppError::Internal(e.to_string()))?;
+                println!("{text}");
+            } else {
+                println!(
+                    "{}: {:.0} s simulated in {} steps",
+                    r.scenario, r.simulated_s, r.steps
+                );
+                println!(
+                    "  full run     {:.2} s wall, real-time factor {:.0}, {:.2} µs/step",
+                    r.wall_s, r.real_time_factor, r.us_per_step
+                );
+                println!(
+                    "  bare rapier  {:.2} µs/step (same bodies, joints, parameters)",
+                    r.bare_rapier_us_per_step
+                );
+                println!("  overhead     {:.2}x", r.overhead_ratio);
+                if let Some(mb) = r.peak_rss_mb {
+                    println!("  peak memory  {mb:.1} MB");
+                }
+            }
+            Ok(())
+        }
         Command::Vehicle { urdf, params, json } => vehicle(&urdf, params.as_deref(), json),
         Command::Optimality { vehicle, mu, json } => optimality(&vehicle, mu, json),
         Command::Reproduce {

@@ -285,7 +285,7 @@ pub fn draw_all(
     let run = |test: &str, key: &str| -> Result<Run<'_>, AppError> {
         let series = data
             .get(key)
-            .ok_or_else(|| AppError::Usage(format!("internal: no data for `{key}`")))?;
+            .ok_or_else(|| AppError::Internal(format!("no data for `{key}`")))?;
         Ok(Run {
             series,
             path: run_dir(out, test, key).join("timeseries.csv"),

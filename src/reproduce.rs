@@ -329,7 +329,7 @@ fn claim(claim: &str, evidence: String, reproduced: bool) -> Claim {
 fn get<'a>(runs: &'a [RunMetrics], key: &str) -> Result<&'a RunMetrics, AppError> {
     runs.iter()
         .find(|r| r.key == key)
-        .ok_or_else(|| AppError::Usage(format!("internal: run `{key}` missing")))
+        .ok_or_else(|| AppError::Internal(format!("run `{key}` missing")))
 }
 
 /// The slip index (33) of a run at every logged sample of the window.
@@ -388,7 +388,7 @@ fn test1_claims(
     let series = |k: &str| -> Result<Vec<f64>, AppError> {
         let s = data
             .get(k)
-            .ok_or_else(|| AppError::Usage(format!("internal: series `{k}` missing")))?;
+            .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
         slip_index_in_window(s, &run_dir(out, "test1", k).join("timeseries.csv"), window)
     };
     let (s1, s2, s3, s4) = (series("m1")?, series("m2")?, series("m3")?, series("m4")?);
@@ -487,7 +487,7 @@ fn test2_claims(
         let path = run_dir(out, "test2", k).join("timeseries.csv");
         let s = data
             .get(k)
-            .ok_or_else(|| AppError::Usage(format!("internal: series `{k}` missing")))?;
+            .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
         Ok(s.col("soc", &path)?.to_vec())
     };
     let s3_soc = soc("s3")?;

@@ -395,3 +395,40 @@ fn optimality_gap_is_small_and_never_negative() {
         assert!(r["gap_pct"].as_f64().unwrap_or(f64::NAN) < 1.0, "{r}");
     }
 }
+
+#[test]
+fn bench_runs_and_reports_its_measures() {
+    // Only that the benchmark works: timings are never asserted.
+    let dir = scratch("bench");
+    let out = evsim(&[
+        "bench",
+        "--scenario",
+        repo()
+            .join("scenarios/test2.toml")
+            .to_str()
+            .unwrap_or_default(),
+        "--set",
+        "duration_s=2",
+        "--out",
+        dir.to_str().unwrap_or_default(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(v["steps"], 2000);
+    for key in [
+        "wall_s",
+        "real_time_factor",
+        "us_per_step",
+        "bare_rapier_us_per_step",
+        "overhead_ratio",
+    ] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
+    }
+    assert!(dir.join("timeseries.csv").exists());
+}

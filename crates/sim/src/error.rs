@@ -46,6 +46,9 @@ pub enum SimError {
         /// Why it fails.
         reason: String,
     },
+    /// A broken invariant of the runner (a bug, not bad input).
+    #[error("internal error: {0}")]
+    Internal(String),
     /// Writing CSV output failed.
     #[error("{}: {source}", file.display())]
     Csv {

@@ -60,6 +60,9 @@ pub struct PhysicsSettings {
     /// spins out, which the paper's tests do not study.
     #[serde(default)]
     pub longitudinal_only: bool,
+    /// rapier solver iterations (its internal substeps) per physics step (default 4, rapier's).
+    #[serde(default = "solver_iterations")]
+    pub solver_iterations: usize,
     /// Physics sub-steps per control period (default 1).
     #[serde(default = "one")]
     pub substeps: u32,
@@ -75,6 +78,9 @@ pub struct PhysicsSettings {
 fn one() -> u32 {
     1
 }
+fn solver_iterations() -> usize {
+    4
+}
 fn steer_stiffness() -> f64 {
     2.0e4
 }
@@ -87,6 +93,7 @@ impl Default for PhysicsSettings {
         Self {
             joints: JointFormulation::default(),
             longitudinal_only: false,
+            solver_iterations: solver_iterations(),
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
             steer_damping_nms_per_rad: steer_damping(),
@@ -166,6 +173,7 @@ impl VehicleWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
         world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
+        world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
 
         // Flat road: the top face of a large fixed box lies at z = 0.
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
@@ -276,6 +284,12 @@ impl VehicleWorld {
         };
         out.set_forward_speed(model, initial_speed_mps);
         out
+    }
+
+    /// One bare rapier step of the scene, with no tyre, motor or drag forces (the baseline of
+    /// `evsim bench`: the engine's own cost for the same bodies, joints and parameters).
+    pub fn step_bare(&mut self) {
+        self.world.step();
     }
 
     /// Control period, s.

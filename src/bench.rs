@@ -1,0 +1,84 @@
+//! `evsim bench`: the speed of a full run against the bare rapier step of the same scene.
+
+use std::path::Path;
+use std::time::Instant;
+
+use evsim_sim::app::run_headless;
+use evsim_sim::output::TimeSeriesWriter;
+use evsim_sim::world::VehicleWorld;
+use evsim_sim::{Scenario, Simulation};
+use serde::Serialize;
+
+use crate::AppError;
+
+/// What `evsim bench` measures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+    /// Control steps.
+    pub steps: u64,
+    /// Wall time of the full run (physics, tyres, motors, EMS, bevy, logging), s.
+    pub wall_s: f64,
+    /// Simulated time / wall time.
+    pub real_time_factor: f64,
+    /// Wall time per control step of the full run, µs.
+    pub us_per_step: f64,
+    /// Wall time per step of the bare rapier scene (same bodies, joints, integration
+    /// parameters; no tyre, motor, EMS, bevy or logging work), µs.
+    pub bare_rapier_us_per_step: f64,
+    /// `us_per_step / bare_rapier_us_per_step`.
+    pub overhead_ratio: f64,
+    /// Peak resident memory of this process, MB (Linux `VmHWM`; absent elsewhere).
+    pub peak_rss_mb: Option<f64>,
+}
+
+/// Peak resident set size of this process, MB, from `/proc/self/status`.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Runs `scenario` with its logging into `out`, then the bare rapier scene for as many steps.
+pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchReport, AppError> {
+    let s = Scenario::load(scenario, overrides)?;
+    let sim = Simulation::new(&s)?;
+    std::fs::create_dir_all(out).map_err(AppError::io(out))?;
+    let every = (s.scenario.log_every_s / s.scenario.control_period_s).round() as u64;
+    let log = TimeSeriesWriter::create(&out.join("timeseries.csv"), sim.model.wheels.len(), every)?;
+    let model = sim.model.clone();
+    let started = Instant::now();
+    let sim = run_headless(sim, Some(log), u64::MAX, |_| {})?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let steps = sim.steps;
+
+    let sc = &s.scenario;
+    let mut bare = VehicleWorld::new(
+        &model,
+        sc.control_period_s,
+        sc.physics,
+        sc.initial_speed_mps,
+    );
+    let bare_steps = steps * u64::from(sc.physics.substeps.max(1));
+    let started = Instant::now();
+    for _ in 0..bare_steps {
+        bare.step_bare();
+    }
+    let bare_s = started.elapsed().as_secs_f64();
+    let per = |total: f64| 1e6 * total / steps.max(1) as f64;
+    Ok(BenchReport {
+        scenario: s.name,
+        simulated_s: sim.t_s,
+        steps,
+        wall_s,
+        real_time_factor: sim.t_s / wall_s,
+        us_per_step: per(wall_s),
+        bare_rapier_us_per_step: per(bare_s),
+        overhead_ratio: wall_s / bare_s,
+        peak_rss_mb: peak_rss_mb(),
+    })
+}
