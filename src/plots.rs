@@ -1,4 +1,4 @@
-//! The paper's figures from our runs (Figs. 7, 8, 9, 11, 12), as PNG and SVG with `plotters`.
+//! The paper's figures from our runs (Figs. 7–12), as PNG and SVG with `plotters`.
 //! Text uses the Ubuntu font shipped in `epaint_default_fonts`, so no system font is needed.
 
 use std::collections::BTreeMap;
@@ -382,6 +382,26 @@ pub fn draw_all(
         )?);
     }
     if !report.test2.is_empty() {
+        let s3 = run("test2", "s3")?;
+        pngs.push(render(
+            &Figure {
+                title: "Fig. 10 — Test 2: the NEDC and its road friction".into(),
+                columns: 2,
+                charts: vec![
+                    lines(
+                        "(a) speed pattern",
+                        "v_ref [m/s]",
+                        vec![s3.curve("NEDC", "t_s", "v_ref_mps")?],
+                    ),
+                    lines(
+                        "(b) road friction",
+                        "μ [-]",
+                        vec![s3.curve("μ", "t_s", "mu1")?],
+                    ),
+                ],
+            },
+            &dir.join("fig10"),
+        )?);
         let soc = STRATEGIES
             .iter()
             .map(|(key, label)| run("test2", key).and_then(|r| r.curve(label, "t_s", "soc")))
@@ -397,7 +417,6 @@ pub fn draw_all(
             },
             &dir.join("fig11"),
         )?);
-        let s3 = run("test2", "s3")?;
         let [k, iod] = ratios_and_flux(&s3, "S3")?;
         pngs.push(render(
             &Figure {

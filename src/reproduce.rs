@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use evsim_sim::Scenario;
+use evsim_sim::sim::SLIP_STATS_MIN_SPEED_MPS;
 
 use crate::AppError;
 use crate::runner::{RunSpec, run_all, run_dir};
@@ -332,16 +333,25 @@ fn get<'a>(runs: &'a [RunMetrics], key: &str) -> Result<&'a RunMetrics, AppError
         .ok_or_else(|| AppError::Internal(format!("run `{key}` missing")))
 }
 
-/// The slip index (33) of a run at every logged sample of the window.
-fn slip_index_in_window(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<f64>, AppError> {
+/// Logged samples of the window at which the body moves at least
+/// [`SLIP_STATS_MIN_SPEED_MPS`] (below it the slip ratio (6) is dominated by ε).
+fn window_samples(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<usize>, AppError> {
     let t = s.col("t_s", path)?;
+    let v = s.col("vx_mps", path)?;
+    Ok((0..t.len())
+        .filter(|i| t[*i] >= t0 && t[*i] <= t1 && v[*i].abs() >= SLIP_STATS_MIN_SPEED_MPS)
+        .collect())
+}
+
+/// The slip index (33) of a run at the samples of [`window_samples`].
+fn slip_index_in_window(s: &Series, path: &Path, window: [f64; 2]) -> Result<Vec<f64>, AppError> {
     let l = [
         s.col("lambda1", path)?,
         s.col("lambda2", path)?,
         s.col("lambda3", path)?,
     ];
-    Ok((0..t.len())
-        .filter(|i| t[*i] >= t0 && t[*i] <= t1)
+    Ok(window_samples(s, path, window)?
+        .into_iter()
         .map(|i| (l[0][i] + l[1][i] + l[2][i]) / 3.0)
         .collect())
 }
@@ -400,7 +410,7 @@ fn test1_claims(
     claims.push(claim(
         "In 65.8-69.8 s the average slip ratios of Methods 1 and 2 are always larger than those of Methods 3 and 4 (Fig. 8)",
         format!(
-            "larger in {larger} of {n} logged samples ({:.1} %); criterion: at least 95 % (at the very start of the window all four are near zero)",
+            "larger in {larger} of {n} logged samples ({:.1} %); criterion: at least 95 %",
             100.0 * fraction
         ),
         fraction >= 0.95,
@@ -574,7 +584,7 @@ pub fn report_markdown(r: &Report, figures: &[PathBuf], out: &Path) -> String {
         }
         let _ = writeln!(
             s,
-            "\nThe paper prints no slip-index values (only Fig. 8).\n"
+            "\nThe window metrics use the samples at which the body moves at {SLIP_STATS_MIN_SPEED_MPS} m/s or faster (the acceleration starts from rest, and below that speed the slip ratio (6) is dominated by ε). The paper prints no slip-index values (only Fig. 8).\n"
         );
     }
     if !r.test2.is_empty() {
@@ -636,7 +646,7 @@ pub fn report_markdown(r: &Report, figures: &[PathBuf], out: &Path) -> String {
 }
 
 /// The assumptions behind the differences, listed in the report.
-const DIFFERENCES: [&str; 9] = [
+const DIFFERENCES: &[&str] = &[
     "The paper does not print its speed pattern for Test 1 (Fig. 7(a)); ours is designed from the text (`scenarios/test1.toml`): three drops from 0.807 to 0.250 during accelerations, the third inside the 3 m/s² acceleration of 65.8–69.8 s, which starts from rest. Absolute Test 1 energies are therefore not comparable; the orderings and the slip behaviour are.",
     "Test 1 caps every motor's mechanical power at its rating from Section V-A (13 kW rear, 4 kW front). Without any limit Methods 1 and 2 (no DOB) wind the spinning wheels up to ~10⁴ N m and ~800 rad/s and the body overturns; the paper gives no limits, so its simulator must have had some it does not state. Test 2 runs without caps.",
     "The friction periods of Test 2 are not given; ours are four accelerations of the NEDC at μ = 0.1 (`scenarios/test2.toml`).",
@@ -645,5 +655,7 @@ const DIFFERENCES: [&str; 9] = [
     "Wheel loads, pitch and load transfer come from the 3D multibody dynamics on tyre springs, not from (a1)/(a2).",
     "Method 3's per-wheel nominal inertias are J_n,i = k_i J_n (the paper cites [23] only).",
     "S1's printed ratios sum to 0.95; they are used as printed for the torques, and the speed is aggregated with k/Σk so the vehicle still follows the reference.",
-    "The paper's iron-loss model makes a motor at zero torque draw ω_e² Ψ_a²/R_c (3.4 kW for the rear motor at 30 m/s): the losses dominate the NEDC energy in both models.",
+    "Our tyre is a relaxation-length tyre (0.25 m); its lag σ/v leaves the body-speed loops of Methods 1 and 2 (no DOB) little phase margin at low speed: below about 5 m/s their rear wheel oscillates (slip ±0.4) even on the dry road, which adds to their energy. The DOB loops, which feed back the wheel speeds, do not.",
+    "While parked (zero reference, below 0.05 m/s) every EMS holds the vehicle with the motors damping their wheels (50 N m s/rad at the wheel), instead of running the speed loop at standstill.",
+    "With the paper's iron-loss model a motor at zero torque still draws ω_e² Ψ_a²/R_c (3.4 kW for the rear motor at 30 m/s); copper and iron losses are about a quarter of our NEDC energy. The paper gives no breakdown of its 969.6–1193 Wh, which are 1.4–1.6 times ours.",
 ];

@@ -390,9 +390,10 @@ fn optimality_gap_is_small_and_never_negative() {
     assert_eq!(rows.len(), 49);
     for r in rows {
         let gap = r["gap_w"].as_f64().unwrap_or(f64::NAN);
-        // The exact optimum is never worse than the practical algorithm (gap ≥ 0).
+        // The exact optimum is never worse than the practical algorithm (gap ≥ 0, true by
+        // construction of the solver), and the approximation (29) costs below 0.2 % (README).
         assert!(gap >= 0.0, "{r}");
-        assert!(r["gap_pct"].as_f64().unwrap_or(f64::NAN) < 1.0, "{r}");
+        assert!(r["gap_pct"].as_f64().unwrap_or(f64::NAN) < 0.2, "{r}");
     }
 }
 

@@ -164,3 +164,55 @@ fn estimated_loads_and_driving_stiffness_track_the_simulator() {
         );
     }
 }
+
+#[test]
+fn every_method_stays_parked_at_rest_and_starts_in_motion_without_a_jolt() {
+    let file = repo().join("tests/inline.toml");
+    for m in ["m1", "m2", "m3", "m4"] {
+        // Drive, stop, stand for 5 s: the wheels stay still (no limit cycle at standstill).
+        let text = scenario(&format!("method = \"{m}\"")).replace(
+            "points = [[0.0, 0.0], [5.0, 10.0], [20.0, 10.0]]",
+            "points = [[0.0, 0.0], [3.0, 5.0], [6.0, 5.0], [9.0, 0.0], [20.0, 0.0]]",
+        );
+        let sim = run_for(&text, &file, 20.0);
+        let spin = sim
+            .wheels
+            .iter()
+            .map(|w| w.state.omega_w_radps.abs())
+            .fold(0.0, f64::max);
+        assert!(
+            spin < 0.05 && sim.vx_mps.abs() < 0.05,
+            "{m}: wheel {spin} rad/s, body {} m/s",
+            sim.vx_mps
+        );
+        // Started at 10 m/s with the reference at 10 m/s: the first torques are those of cruising
+        // (a DOB that saw the speed jump from 0 would command about −2e4 N m).
+        let text = scenario(&format!("method = \"{m}\"\n")).replace(
+            "points = [[0.0, 0.0], [5.0, 10.0], [20.0, 10.0]]",
+            "points = [[0.0, 10.0], [20.0, 10.0]]",
+        );
+        let s = Scenario::from_str_at(
+            &text,
+            &file,
+            &["duration_s=1".into(), "initial_speed_mps=10".into()],
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Simulation::new(&s).unwrap_or_else(|e| panic!("{e}"));
+        let mut worst: f64 = 0.0;
+        while !sim.finished() {
+            sim.step();
+            let wheel_torque: f64 = sim
+                .wheels
+                .iter()
+                .zip(&sim.model.wheels)
+                .map(|(w, m)| w.motor.torque_nm * m.gear_ratio)
+                .sum();
+            worst = worst.max(wheel_torque.abs());
+        }
+        assert!(
+            worst < 200.0,
+            "{m}: wheel torque up to {worst} N m when starting in motion"
+        );
+        assert!((sim.vx_mps - 10.0).abs() < 0.1, "{m}: v = {}", sim.vx_mps);
+    }
+}

@@ -1,7 +1,7 @@
 //! The main job end to end: `evsim reproduce all` runs Test 1 and Test 2 (11 runs, about 100 s
 //! on 2 cores in release mode), and the paper's claims that this model reproduces are asserted
-//! from the produced numbers. The claims it does not reproduce are listed in the report (and in
-//! the README) with the reason; they are not asserted here.
+//! from the produced numbers. The claims it does not reproduce are marked so in the report and in
+//! the README's results, with the reasons; they are not asserted here.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -76,7 +76,7 @@ fn reproduce_all_writes_the_report_and_reproduces_the_orderings() {
     ] {
         assert!(md.contains(needle), "report.md lacks `{needle}`");
     }
-    for fig in ["fig7", "fig8", "fig9", "fig11", "fig12"] {
+    for fig in ["fig7", "fig8", "fig9", "fig10", "fig11", "fig12"] {
         for ext in ["png", "svg"] {
             let f = out.join("figures").join(format!("{fig}.{ext}"));
             let size = std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0);

@@ -235,6 +235,23 @@ impl DiscreteTf {
     pub fn reset(&mut self) {
         self.state.iter_mut().for_each(|x| *x = 0.0);
     }
+
+    /// Sets the state to the steady state for the constant input `u` (output G(1) u), so that a
+    /// loop that starts in motion does not see a step from zero. A system with a pole at z = 1
+    /// (an integrator) has no steady state: it is reset instead.
+    pub fn settle(&mut self, u: f64) {
+        let (num, den): (f64, f64) = (self.b.iter().sum(), self.a.iter().sum());
+        if den.abs() <= f64::EPSILON * self.a.iter().map(|a| a.abs()).sum::<f64>() {
+            self.reset();
+            return;
+        }
+        let y = num / den * u;
+        let mut next = 0.0;
+        for i in (0..self.state.len()).rev() {
+            next += self.b[i + 1] * u - self.a[i + 1] * y;
+            self.state[i] = next;
+        }
+    }
 }
 
 /// One DOB of Fig. 4: T = T_cmd + Q(T) − (Q/P_n)(ω), with Q/P_n = K_f J_n s/(τ_f s + 1)
@@ -269,6 +286,12 @@ impl Dob {
     fn reset(&mut self) {
         self.q.reset();
         self.q_s.reset();
+    }
+
+    /// Steady state at constant speed ω with no disturbance estimate.
+    fn settle(&mut self, omega_radps: f64) {
+        self.q.reset();
+        self.q_s.settle(omega_radps);
     }
 }
 
@@ -314,6 +337,17 @@ impl OuterLoop {
         };
         self.t_d_nm = t_a_nm - t_all_nm;
         t_a_nm
+    }
+
+    /// Steady state at the constant speed ω with zero error and no disturbance estimate, for a
+    /// vehicle that starts in motion (without it the DOB sees ω jump from 0 and commands a
+    /// torque of −K_f J_n ω (2/dt)/(2τ_f/dt + 1) in the first period).
+    pub fn settle(&mut self, omega_radps: f64) {
+        self.cw.reset();
+        if let Some(dob) = &mut self.dob {
+            dob.settle(omega_radps);
+        }
+        self.t_d_nm = 0.0;
     }
 
     /// The DOB output T_d = T_a − T_all of the last step in N·m (0 without DOB).
@@ -405,6 +439,14 @@ impl PerWheelDobLoop {
     pub fn reset(&mut self) {
         self.cw.reset();
         self.dobs.iter_mut().for_each(Dob::reset);
+    }
+
+    /// Steady state at constant wheel speeds (see [`OuterLoop::settle`]).
+    pub fn settle(&mut self, omega_w_radps: &[f64]) {
+        self.cw.reset();
+        for (dob, w) in self.dobs.iter_mut().zip(omega_w_radps) {
+            dob.settle(*w);
+        }
     }
 }
 
@@ -653,6 +695,24 @@ mod tests {
         }
         outer.reset();
         assert_eq!(outer, fresh);
+    }
+
+    #[test]
+    fn settled_loop_at_constant_speed_commands_nothing() {
+        // Started in motion at ω = 37 rad/s with the reference equal to it: from rest the DOB
+        // would see a jump and command about −K_f J_n ω (2/dt)/(2τ_f/dt + 1) ≈ −2e4 N m.
+        let g = OuterGains::default();
+        let mut cold = OuterLoop::new(&g, DT, true).unwrap();
+        assert!(cold.step(37.0, 37.0) < -1.0e4);
+        let mut warm = OuterLoop::new(&g, DT, true).unwrap();
+        warm.settle(37.0);
+        for _ in 0..100 {
+            assert!(warm.step(37.0, 37.0).abs() < 1e-9);
+        }
+        // A first-order lag settled at u has output G(1) u at once.
+        let mut lag = DiscreteTf::tustin(&[2.0], &[0.1, 1.0], DT).unwrap();
+        lag.settle(3.0);
+        assert!((lag.step(3.0) - 6.0).abs() < 1e-12);
     }
 
     #[test]

@@ -72,7 +72,7 @@ pub fn run_headless(
         .world_mut()
         .remove_resource::<Running>()
         .ok_or_else(|| SimError::Internal("the runner state was removed".into()))?;
-    if let Some(e) = run.error {
+    if let Some(e) = run.error.or_else(|| run.sim.divergence()) {
         return Err(e);
     }
     if let Some(log) = run.log {

@@ -1,5 +1,6 @@
 //! Controllers the runner calls every control period. Each turns an [`Observation`] into a
-//! torque and flux-current command per motor. The paper's EMS controllers join here later.
+//! torque and flux-current command per motor: `coast`, a PI speed controller, and the paper's
+//! energy management ([`crate::ems`]).
 
 use std::path::Path;
 

@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use evsim_ems::inner::{Distribution, Drive, FluxRule, RatioRule, WheelInput, distribute_into};
-use evsim_ems::outer::{OuterGains, OuterLoop, PerWheelDobLoop, aggregate_speed};
+use evsim_ems::outer::{
+    OuterGains, OuterLoop, PerWheelDobLoop, aggregate_speed, distribute_torque,
+};
 use evsim_tyre::slip_ratio;
 use evsim_vehicle::VehicleModel;
 use serde::{Deserialize, Serialize};
@@ -254,7 +256,7 @@ struct Estimator {
     epsilon_mps: Vec<f64>,
     ds: Vec<f64>,
     ax_filtered: f64,
-    omega_prev: Vec<f64>,
+    omega_prev: Option<Vec<f64>>,
     domega_filtered: Vec<f64>,
 }
 
@@ -262,8 +264,11 @@ struct Estimator {
 const ESTIMATOR_TAU_S: f64 = 0.05;
 /// D_s is updated only when |λ| exceeds this (below it F/λ is noise) ...
 const ESTIMATOR_MIN_SLIP: f64 = 0.003;
-/// ... and the vehicle is faster than this (below it eq. (6) is dominated by ε), m/s.
+/// ... and the vehicle is faster than this (below it eq. (6) is dominated by ε), m/s ...
 const ESTIMATOR_MIN_SPEED_MPS: f64 = 1.0;
+/// ... and the wheel transmits at least this fraction of its load (a lightly used wheel's F̂ is
+/// of the order of its own J_eq ω̇ term, and its slip of the kinematic errors).
+const ESTIMATOR_MIN_FORCE_RATIO: f64 = 0.05;
 
 impl Estimator {
     fn update(
@@ -275,10 +280,14 @@ impl Estimator {
     ) {
         let a = obs.dt_s / (ESTIMATOR_TAU_S + obs.dt_s);
         self.ax_filtered += a * (obs.ax_mps2 - self.ax_filtered);
+        // The first observation starts the speed history (a vehicle may start in motion).
+        let prev = self
+            .omega_prev
+            .get_or_insert_with(|| obs.omega_m_radps.to_vec());
         for i in 0..wheels.len() {
             let z = (self.static_n[i] + self.transfer[i] * self.ax_filtered).max(0.0);
-            let domega = (obs.omega_m_radps[i] - self.omega_prev[i]) / obs.dt_s;
-            self.omega_prev[i] = obs.omega_m_radps[i];
+            let domega = (obs.omega_m_radps[i] - prev[i]) / obs.dt_s;
+            prev[i] = obs.omega_m_radps[i];
             self.domega_filtered[i] += a * (domega - self.domega_filtered[i]);
             // Driving-force observer, eq. (4): F = (G/r)(T_m − J_eq ω̇_m).
             let force = gear[i] / radius_m
@@ -292,6 +301,7 @@ impl Estimator {
                 && obs.vx_mps.abs() > ESTIMATOR_MIN_SPEED_MPS
                 && z > 0.0
                 && force * lambda > 0.0
+                && force.abs() >= ESTIMATOR_MIN_FORCE_RATIO * z
             {
                 // The secant F/(Z λ) of the linearisation (8) at the operating point.
                 let measured = force / (z * lambda);
@@ -316,10 +326,18 @@ pub struct EmsController {
     radius_m: f64,
     wheels: Vec<WheelInput>,
     omega_w: Vec<f64>,
+    motor_torque_nm: Vec<f64>,
     dist: Distribution,
     ta_nm: f64,
+    started: bool,
+    parked: bool,
     estimator: Option<Estimator>,
 }
+
+/// Below this speed, with a zero reference, the vehicle counts as parked, m/s.
+const STANDSTILL_MPS: f64 = 0.05;
+/// Wheel-side damping of the parked holding brake, N m s/rad.
+const PARK_DAMPING_NMS_PER_RAD: f64 = 50.0;
 
 impl EmsController {
     /// Builds the controller for `model` at control period `dt_s`.
@@ -330,6 +348,17 @@ impl EmsController {
         file: &Path,
     ) -> Result<Self, SimError> {
         let driven: Vec<_> = model.driven_wheels().collect();
+        if driven.is_empty() {
+            return Err(SimError::invalid(
+                file,
+                "controller.kind",
+                "\"ems\"",
+                format!(
+                    "the vehicle {} has no driven wheel",
+                    model.urdf_path.display()
+                ),
+            ));
+        }
         config.validate(file, Some(driven.len()))?;
         let rules = config.rules(file)?;
         let n = driven.len();
@@ -376,7 +405,7 @@ impl EmsController {
                     .collect(),
                 static_n,
                 ax_filtered: 0.0,
-                omega_prev: vec![0.0; n],
+                omega_prev: None,
                 domega_filtered: vec![0.0; n],
             }
         });
@@ -396,8 +425,11 @@ impl EmsController {
                 n
             ],
             omega_w: vec![0.0; n],
+            motor_torque_nm: vec![0.0; n],
             dist: Distribution::default(),
             ta_nm: 0.0,
+            started: false,
+            parked: false,
             estimator,
         })
     }
@@ -422,13 +454,19 @@ impl EmsController {
             }
         }
         let vx = obs.vx_mps;
-        // The ratios do not depend on T_a; the flux rules may (loss minimisation), so they are
-        // evaluated again below with this period's T_a.
+        // The ratios do not depend on T_a. The loss-minimising flux does, so it is evaluated
+        // again below with this period's T_a; the other flux rules are final here.
+        let torque_dependent_flux = self.flux == FluxRule::LossMinimising;
+        let first_flux = if torque_dependent_flux {
+            FluxRule::Zero
+        } else {
+            self.flux
+        };
         distribute_into(
             &self.drives,
             &self.wheels,
             &self.ratios,
-            &FluxRule::Zero,
+            &first_flux,
             0.0,
             vx,
             r,
@@ -452,26 +490,62 @@ impl EmsController {
         } else {
             aggregate_speed(&self.dist.k, &self.gear, obs.omega_m_radps) / k_sum
         };
+        // Standing still with a zero reference: a holding brake instead of the speed loop, which
+        // waits settled at the current speed. Without this, the body-speed loops of Methods 1
+        // and 2 (no integrator, nothing but the soft standstill tyre between the body and a
+        // wheel that gets k ≈ 1) drive a growing limit cycle of the wheels while parked.
+        // Latched until the reference moves again, so that it cannot toggle.
+        self.parked = obs.v_ref_mps == 0.0 && (self.parked || vx.abs() < STANDSTILL_MPS);
+        let parked = self.parked;
+        if parked || !self.started {
+            self.started = true;
+            match &mut self.speed_loop {
+                Loop::Single(lp) => lp.settle(omega),
+                Loop::PerWheel { lp, .. } => lp.settle(&self.omega_w),
+            }
+        }
+        if parked {
+            // A holding brake by the motors: each damps its own wheel (collocated, so stable),
+            // T_m,i = −c ω_w,i / G_i, which brings a wheel still spinning from the stop to rest.
+            self.ta_nm = 0.0;
+            for ((cmd, (k, iod)), (w, g)) in out
+                .iter_mut()
+                .zip(self.dist.k.iter().zip(&self.dist.i_od_a))
+                .zip(self.omega_w.iter().zip(&self.gear))
+            {
+                *cmd = MotorCommand {
+                    torque_nm: -PARK_DAMPING_NMS_PER_RAD * w / g,
+                    i_od_a: *iod,
+                    k: *k,
+                };
+            }
+            return;
+        }
         match &mut self.speed_loop {
             Loop::Single(lp) => {
                 self.ta_nm = lp.step(omega_ref, omega);
-                for ((cmd, k), g) in out.iter_mut().zip(&self.dist.k).zip(&self.gear) {
-                    cmd.torque_nm = k * self.ta_nm / g;
-                }
+                distribute_torque(
+                    &self.dist.k,
+                    &self.gear,
+                    self.ta_nm,
+                    &mut self.motor_torque_nm,
+                );
             }
             Loop::PerWheel { lp, torques_nm } => {
-                let step = lp.step(omega_ref, omega, &self.dist.k, &self.omega_w, torques_nm);
-                self.ta_nm = if step.is_ok() {
-                    torques_nm.iter().sum()
-                } else {
-                    0.0
-                };
-                for ((cmd, t), g) in out.iter_mut().zip(torques_nm.iter()).zip(&self.gear) {
-                    cmd.torque_nm = t / g;
+                // The lengths are those the loop was built with.
+                let _ = lp.step(omega_ref, omega, &self.dist.k, &self.omega_w, torques_nm);
+                self.ta_nm = torques_nm.iter().sum();
+                for ((t_m, t), g) in self
+                    .motor_torque_nm
+                    .iter_mut()
+                    .zip(torques_nm.iter())
+                    .zip(&self.gear)
+                {
+                    *t_m = t / g;
                 }
             }
         }
-        if self.flux != FluxRule::Zero {
+        if torque_dependent_flux {
             distribute_into(
                 &self.drives,
                 &self.wheels,
@@ -483,22 +557,86 @@ impl EmsController {
                 &mut self.dist,
             );
         }
-        for (cmd, (k, iod)) in out
-            .iter_mut()
-            .zip(self.dist.k.iter().zip(&self.dist.i_od_a))
-        {
-            cmd.k = *k;
-            cmd.i_od_a = *iod;
+        for (cmd, ((k, iod), t)) in out.iter_mut().zip(
+            self.dist
+                .k
+                .iter()
+                .zip(&self.dist.i_od_a)
+                .zip(&self.motor_torque_nm),
+        ) {
+            *cmd = MotorCommand {
+                torque_nm: *t,
+                i_od_a: *iod,
+                k: *k,
+            };
         }
-    }
-
-    /// The last T_a (wheel side), N m.
-    pub fn total_torque_nm(&self) -> f64 {
-        self.ta_nm
     }
 
     /// The Z_i and D_s,i the inner layer used in the last period (ideal or estimated).
     pub fn wheel_inputs(&self) -> &[WheelInput] {
         &self.wheels
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rules(text: &str) -> EmsRules {
+        let config: EmsConfig = match toml::from_str(text) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        match config.rules(Path::new("t.toml")) {
+            Ok(r) => r,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn methods_and_strategies_are_tables_iii_and_iv() {
+        use FluxConfig::{LossMinimising as Lm, Practical as Pf, Zero};
+        use RatioName::{Equal, PowerMinimising as Pm, Practical as Pr};
+        use RatiosConfig::{Fixed, Named};
+        use SpeedLoop::{Aggregated as Agg, AggregatedPerWheelDob as PerWheel, Body};
+        let table: [(&str, RatiosConfig, FluxConfig, SpeedLoop); 11] = [
+            // Table III: 1, 2 on the body speed without DOB; 3 one DOB per wheel; 4 the proposal.
+            ("method = \"m1\"", Named(Pm), Zero, Body),
+            ("method = \"m2\"", Named(Equal), Lm, Body),
+            ("method = \"m3\"", Named(Pm), Zero, PerWheel),
+            ("method = \"m4\"", Named(Pr), Pf, Agg),
+            // Table IV, all on the double-layer outer loop.
+            (
+                "strategy = \"s1a\"",
+                Fixed(vec![0.45, 0.45, 0.05]),
+                Zero,
+                Agg,
+            ),
+            ("strategy = \"s1b\"", Fixed(vec![0.45, 0.45, 0.05]), Lm, Agg),
+            ("strategy = \"s2a\"", Named(Equal), Zero, Agg),
+            ("strategy = \"s2b\"", Named(Equal), Lm, Agg),
+            ("strategy = \"s3\"", Named(Pr), Pf, Agg),
+            (
+                "strategy = \"s4a\"",
+                Fixed(vec![0.05, 0.05, 0.90]),
+                Zero,
+                Agg,
+            ),
+            ("strategy = \"s4b\"", Fixed(vec![0.05, 0.05, 0.90]), Lm, Agg),
+        ];
+        for (text, ratios, flux, speed_loop) in table {
+            assert_eq!(
+                rules(text),
+                EmsRules {
+                    ratios,
+                    flux,
+                    speed_loop
+                },
+                "{text}"
+            );
+        }
+        // Explicit rules override the method's.
+        let r = rules("method = \"m4\"\nflux = \"zero\"");
+        assert_eq!((r.ratios, r.flux, r.speed_loop), (Named(Pr), Zero, Agg));
     }
 }

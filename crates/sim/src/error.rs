@@ -46,6 +46,14 @@ pub enum SimError {
         /// Why it fails.
         reason: String,
     },
+    /// The simulation produced a non-finite value (it blew up).
+    #[error("the simulation diverged at t = {t_s} s: {what}")]
+    Diverged {
+        /// Simulated time, s.
+        t_s: f64,
+        /// Which quantity.
+        what: String,
+    },
     /// A broken invariant of the runner (a bug, not bad input).
     #[error("internal error: {0}")]
     Internal(String),

@@ -75,6 +75,7 @@ pub struct Simulation {
     pub wheels: Vec<WheelSample>,
     /// Statistics.
     pub stats: RunStats,
+    diverged: Option<String>,
     driven: Vec<usize>,
     gear: Vec<f64>,
     omega_m: Vec<f64>,
@@ -144,6 +145,7 @@ impl Simulation {
             x0_m,
             wheels: vec![WheelSample::default(); n],
             stats: RunStats::default(),
+            diverged: None,
             omega_m: vec![0.0; driven.len()],
             applied_torque: vec![0.0; driven.len()],
             driven_load: vec![0.0; driven.len()],
@@ -175,9 +177,17 @@ impl Simulation {
         &self.controller
     }
 
-    /// Whether the scenario's duration has been simulated.
+    /// Whether the scenario's duration has been simulated, or the run diverged.
     pub fn finished(&self) -> bool {
-        self.steps >= self.steps_total
+        self.steps >= self.steps_total || self.diverged.is_some()
+    }
+
+    /// The divergence that stopped the run, if any.
+    pub fn divergence(&self) -> Option<SimError> {
+        self.diverged.clone().map(|what| SimError::Diverged {
+            t_s: self.t_s,
+            what,
+        })
     }
 
     /// Total number of steps of the run.
@@ -261,6 +271,12 @@ impl Simulation {
         self.steps += 1;
 
         let vx = self.world.forward_speed_mps(&self.model);
+        if !vx.is_finite() || !self.energy_in_j.is_finite() {
+            self.diverged = Some(format!(
+                "body speed {vx} m/s, energy {} J",
+                self.energy_in_j
+            ));
+        }
         self.ax_mps2 = (vx - self.vx_mps) / dt;
         self.vx_mps = vx;
         for (sample, contact) in self.wheels.iter_mut().zip(&self.contacts) {

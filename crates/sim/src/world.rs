@@ -150,7 +150,10 @@ pub struct VehicleWorld {
 struct WheelFrame {
     centre: Vector,
     axle: Vector,
+    /// Spin relative to the carrier (the joint's rate: motor speed / G).
     omega_w: f64,
+    /// Absolute spin about the axle (includes the chassis pitch rate): what the tyre sees.
+    omega_abs: f64,
     centre_vel: Vector,
 }
 
@@ -359,6 +362,7 @@ impl VehicleWorld {
             centre: rb.translation(),
             axle,
             omega_w: (rb.angvel() - carrier.angvel()).dot(axle),
+            omega_abs: rb.angvel().dot(axle),
             centre_vel: rb.linvel(),
         }
     }
@@ -482,7 +486,7 @@ impl VehicleWorld {
             let lateral = normal.cross(heading);
             let fz = radial_force(&w.tyre, penetration, -f.centre_vel.dot(normal));
             let kin = ContactKinematics {
-                wheel_surface_speed_mps: w.radius_m * f.omega_w,
+                wheel_surface_speed_mps: w.radius_m * f.omega_abs,
                 vx_mps: f.centre_vel.dot(heading),
                 vy_mps: f.centre_vel.dot(lateral),
             };
@@ -503,7 +507,7 @@ impl VehicleWorld {
                 mu,
                 0.0,
                 ContactKinematics {
-                    wheel_surface_speed_mps: w.radius_m * f.omega_w,
+                    wheel_surface_speed_mps: w.radius_m * f.omega_abs,
                     vx_mps: 0.0,
                     vy_mps: 0.0,
                 },

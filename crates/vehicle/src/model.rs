@@ -306,13 +306,6 @@ impl VehicleModel {
         if n == 0 { 0.0 } else { sum / n as f64 }
     }
 
-    /// Index of the link of a URDF joint's child, if the joint exists.
-    pub fn link_of_joint(&self, joint: &str) -> Option<usize> {
-        self.links
-            .iter()
-            .position(|l| l.joint.as_ref().is_some_and(|j| j.name == joint))
-    }
-
     /// A copy with a payload (driver, cargo) of `payload_kg` added as a point mass at the
     /// current centre of gravity, so the COG stays where Table A1 puts it.
     pub fn with_payload(&self, payload_kg: f64) -> Result<Self, FieldError> {
@@ -532,11 +525,11 @@ fn compile_wheel(
             "is the root link",
         ))
     })?;
-    if joint.kind == JointKind::Fixed {
-        return Err(in_params(FieldError::new(
-            format!("{at}.joint"),
-            format!("\"{}\"", wp.joint),
-            "is a fixed joint; a wheel needs a continuous or revolute joint",
+    if joint.kind != JointKind::Spin {
+        return Err(in_urdf(FieldError::new(
+            format!("joint[{}].type", wp.joint),
+            format!("{:?}", joint.kind),
+            "a wheel's spin joint must be `continuous`",
         )));
     }
     let axle_cs = link.pose_cs.rotation * joint.axis.into_inner();
