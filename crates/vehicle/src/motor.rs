@@ -282,9 +282,11 @@ pub fn loss_minimising_flux_current(p: &PmsmParams, torque_nm: f64, omega_m_radp
     let hi = bound_a.min(hi_ok);
     let cell_a = (hi - lo) / LOSS_SCAN_CELLS as f64;
     let grid = |k: usize| lo + cell_a * k as f64;
-    let best = (0..=LOSS_SCAN_CELLS)
-        .min_by(|&a, &b| loss_w(grid(a)).total_cmp(&loss_w(grid(b))))
-        .unwrap_or(0);
+    // Each grid point evaluated once; the first of equal minima wins.
+    let (best, best_loss_w) = (0..=LOSS_SCAN_CELLS).map(|k| (k, loss_w(grid(k)))).fold(
+        (0, f64::INFINITY),
+        |acc, (k, l)| if l < acc.1 { (k, l) } else { acc },
+    );
     let mut a = grid(best.saturating_sub(1));
     let mut b = grid((best + 1).min(LOSS_SCAN_CELLS));
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
@@ -307,7 +309,7 @@ pub fn loss_minimising_flux_current(p: &PmsmParams, torque_nm: f64, omega_m_radp
         }
     }
     let x = 0.5 * (a + b);
-    if loss_w(x) <= loss_w(grid(best)) {
+    if loss_w(x) <= best_loss_w {
         x
     } else {
         grid(best)
