@@ -365,7 +365,7 @@ pub fn draw_all(
                     window_s[0], window_s[1]
                 ),
                 columns: 1,
-                charts: vec![lines("average slip ratio index", "λ̄ [-]", curves)],
+                charts: vec![lines("average slip ratio index", "mean slip λ [-]", curves)],
             },
             &dir.join("fig8"),
         )?);
