@@ -272,6 +272,22 @@ fn ratios_and_flux(run: &Run, who: &str) -> Result<[Chart; 2], AppError> {
     ])
 }
 
+/// The reference speed and the road friction under wheel 1 over time (Figs. 7(a)-(b), 10).
+fn pattern_and_friction(run: &Run, reference: &str) -> Result<[Chart; 2], AppError> {
+    Ok([
+        lines(
+            "(a) speed pattern",
+            "v_ref [m/s]",
+            vec![run.curve(reference, "t_s", "v_ref_mps")?],
+        ),
+        lines(
+            "(b) road friction",
+            "μ [-]",
+            vec![run.curve("μ", "t_s", "mu1")?],
+        ),
+    ])
+}
+
 /// Draws every figure for the tests in `report` into `out/figures`; returns the PNG paths.
 pub fn draw_all(
     out: &Path,
@@ -294,18 +310,7 @@ pub fn draw_all(
     let mut pngs = Vec::new();
     if !report.test1.is_empty() {
         let first = run("test1", METHODS[0].0)?;
-        let mut charts = vec![
-            lines(
-                "(a) speed pattern",
-                "v_ref [m/s]",
-                vec![first.curve("reference", "t_s", "v_ref_mps")?],
-            ),
-            lines(
-                "(b) road friction",
-                "μ [-]",
-                vec![first.curve("μ", "t_s", "mu1")?],
-            ),
-        ];
+        let mut charts = Vec::from(pattern_and_friction(&first, "reference")?);
         for (key, label) in METHODS {
             let r = run("test1", key)?;
             let t = r.col("t_s")?;
@@ -387,18 +392,7 @@ pub fn draw_all(
             &Figure {
                 title: "Fig. 10 — Test 2: the NEDC and its road friction".into(),
                 columns: 2,
-                charts: vec![
-                    lines(
-                        "(a) speed pattern",
-                        "v_ref [m/s]",
-                        vec![s3.curve("NEDC", "t_s", "v_ref_mps")?],
-                    ),
-                    lines(
-                        "(b) road friction",
-                        "μ [-]",
-                        vec![s3.curve("μ", "t_s", "mu1")?],
-                    ),
-                ],
+                charts: Vec::from(pattern_and_friction(&s3, "NEDC")?),
             },
             &dir.join("fig10"),
         )?);

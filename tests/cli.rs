@@ -15,6 +15,16 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The JSON a successful command printed.
+fn json_of(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("evsim-cli-{}-{name}", std::process::id()));
@@ -73,13 +83,7 @@ fn vehicle_report_has_mass_cog_wheels_and_both_static_loads() {
             .unwrap_or_default(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let v = json_of(&out);
     assert!((v["total_mass_kg"].as_f64().unwrap_or(0.0) - 350.0).abs() < 1e-9);
     assert!((v["cog_height_m"].as_f64().unwrap_or(0.0) - 0.65).abs() < 1e-5);
     let wheels = v["wheels"].as_array().cloned().unwrap_or_default();
@@ -340,8 +344,7 @@ fn passivity_certificate_exit_codes() {
     assert_eq!(ok.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&ok.stdout).contains("CERTIFIED"));
     let json = evsim(&["passivity", "--json"]);
-    let v: serde_json::Value =
-        serde_json::from_slice(&json.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let v = json_of(&json);
     assert_eq!(v["certified"], true);
     // K_f ≥ 1 makes F unstable; a C_w whose real part goes negative is not passive.
     assert_eq!(evsim(&["passivity", "--kf", "1.2"]).status.code(), Some(2));
@@ -379,13 +382,7 @@ fn optimality_gap_is_small_and_never_negative() {
             .to_str()
             .unwrap_or_default(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let v = json_of(&out);
     let rows = v["rows"].as_array().cloned().unwrap_or_default();
     assert_eq!(rows.len(), 49);
     for r in rows {
@@ -414,13 +411,7 @@ fn bench_runs_and_reports_its_measures() {
         dir.to_str().unwrap_or_default(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"));
+    let v = json_of(&out);
     assert_eq!(v["steps"], 2000);
     for key in [
         "wall_s",

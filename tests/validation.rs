@@ -4,8 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use evsim_sim::controller::Controller;
-use evsim_sim::world::{VehicleWorld, settled_wheel_loads_n};
+use evsim_sim::world::settled_wheel_loads_n;
 use evsim_sim::{Scenario, Simulation};
 use evsim_vehicle::VehicleModel;
 
@@ -37,23 +36,7 @@ fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulati
     let mut model =
         VehicleModel::load(&s.urdf, s.params.as_deref()).unwrap_or_else(|e| panic!("{e}"));
     edit(&mut model);
-    let sc = &s.scenario;
-    let world = VehicleWorld::new(
-        &model,
-        sc.control_period_s,
-        sc.physics,
-        sc.initial_speed_mps,
-    );
-    let controller = Controller::new(&sc.controller, &model, sc.control_period_s, &file)
-        .unwrap_or_else(|e| panic!("{e}"));
-    Simulation::from_parts(
-        model,
-        world,
-        controller,
-        s.reference.clone(),
-        s.friction.clone(),
-        s.duration_s,
-    )
+    Simulation::with_model(&s, model).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// (a1)/(a2): front (each) and rear loads at longitudinal acceleration `a`.
@@ -284,25 +267,28 @@ fn storage_function_never_grows_faster_than_the_motor_power() {
 
 #[test]
 fn energy_bookkeeping() {
+    // e_wh is Σ∫(P_m + P_cu + P_fe) dt; here the same energy is integrated independently from
+    // the terminal power U_d I_d + U_q I_q of the voltage equations, and the battery's charge
+    // and I²R loss are integrated from its current.
     let mut sim = simulation(SLIP_RUN);
     let model = sim.model.clone();
-    let (mut e_in, mut loss) = (0.0, 0.0);
+    let (mut e_terminal, mut loss, mut charge_c) = (0.0, 0.0, 0.0);
     while !sim.finished() {
         sim.step();
-        e_in += sim.wheels.iter().map(|w| w.motor.p_in_w).sum::<f64>() * 0.001;
-        loss += sim.battery.current_a.powi(2) * model.battery.internal_resistance_ohm * 0.001;
-        for w in &sim.wheels {
-            let p = &w.motor;
-            assert!(
-                (p.p_in_w - (p.p_m_w + p.p_cu_w + p.p_fe_w)).abs()
-                    <= 1e-9 * p.p_in_w.abs().max(1.0)
-            );
-        }
+        let terminal: f64 = sim
+            .wheels
+            .iter()
+            .map(|w| w.motor.u_d_v * w.motor.i_d_a + w.motor.u_q_v * w.motor.i_q_a)
+            .sum();
+        e_terminal += terminal * 0.001;
+        let i = sim.battery.current_a;
+        loss += i * i * model.battery.internal_resistance_ohm * 0.001;
+        charge_c += i * 0.001;
     }
+    let e_in = sim.energy_in_j;
     assert!(
-        (sim.energy_in_j - e_in).abs() <= 1e-9 * e_in.abs(),
-        "{} vs {e_in}",
-        sim.energy_in_j
+        (e_in - e_terminal).abs() <= 1e-9 * e_terminal.abs(),
+        "{e_in} vs {e_terminal}"
     );
     // The battery delivers the motor input plus its own I²R loss.
     let batt = sim.battery.energy_delivered_j;
@@ -310,8 +296,11 @@ fn energy_bookkeeping() {
         (batt - (e_in + loss)).abs() <= 1e-3 * batt.abs(),
         "{batt} vs {e_in} + {loss}"
     );
-    // SOC fell by the charge drawn.
-    assert!(sim.battery.soc < model.battery.initial_soc);
+    // SOC fell by the charge drawn: ΔSOC = ∫I dt / (3600 C).
+    let drop = model.battery.initial_soc - sim.battery.soc;
+    let expected = charge_c / (3600.0 * model.battery.capacity_ah);
+    assert!((drop - expected).abs() <= 1e-9, "{drop} vs {expected}");
+    assert!(drop > 0.0);
 }
 
 /// The first urban part of the NEDC (ECE-15, 195 s) with the PI controller, in one joint

@@ -624,46 +624,25 @@ mod tests {
     const Z_FRONT: f64 = 1038.8;
     const Z_REAR: f64 = 1355.8;
 
-    /// Front drive of Table A1 (motors 1, 2, direct drive).
-    fn front() -> Drive {
-        Drive {
-            motor: PmsmParams {
-                r_a_ohm: 0.142,
-                r_c_ohm: 300.15,
-                l_d_h: 0.0013,
-                l_q_h: 0.0015,
-                psi_a_wb: 0.126,
-                pole_pairs: 12,
-                j_m_kgm2: 0.060,
-                torque_limit_nm: None,
-                current_limit_a: None,
-                power_limit_w: None,
-            },
-            gear_ratio: 1.0,
-        }
-    }
-
-    /// Rear drive of Table A1 (motor 3 through the belt, G = 5.033).
-    fn rear() -> Drive {
-        Drive {
-            motor: PmsmParams {
-                r_a_ohm: 0.082,
-                r_c_ohm: 300.13,
-                l_d_h: 0.00062,
-                l_q_h: 0.00068,
-                psi_a_wb: 0.181,
-                pole_pairs: 10,
-                j_m_kgm2: 0.096,
-                torque_limit_nm: None,
-                current_limit_a: None,
-                power_limit_w: None,
-            },
-            gear_ratio: 5.033,
-        }
-    }
-
+    /// The drives of the Table A1 preset in `models/` (front-left, front-right, rear); the
+    /// hand evaluations below type Table A1 independently.
     fn vehicle() -> Vec<Drive> {
-        vec![front(), front(), rear()]
+        let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/three_wheel_ev.urdf");
+        match evsim_vehicle::VehicleModel::load(&urdf, None) {
+            Ok(m) => Drive::of_vehicle(&m),
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    /// Front drive (motors 1, 2, direct drive).
+    fn front() -> Drive {
+        vehicle()[0].clone()
+    }
+
+    /// Rear drive (motor 3 through the belt, G = 5.033).
+    fn rear() -> Drive {
+        vehicle()[2].clone()
     }
 
     fn wheel(ds: f64, z: f64) -> WheelInput {
@@ -689,38 +668,49 @@ mod tests {
         op.p_in_w + vx.abs() * x * x / (R * R * ds_z)
     }
 
+    /// (28), (26f), (26g) written out by hand for one motor of Table A1:
+    /// (R_a, R_c, L_d, L_q, Ψ_a, p_n, G) at v_x, D_s, Z and r = 0.27 m.
+    #[allow(clippy::too_many_arguments)]
+    fn hand_coefficients(
+        ra: f64,
+        rc: f64,
+        ld: f64,
+        lq: f64,
+        psi: f64,
+        pn: f64,
+        g: f64,
+        vx: f64,
+        ds: f64,
+        z: f64,
+    ) -> (f64, f64, f64) {
+        let rho = lq / ld;
+        let a = ra * ((vx * rho * ld / (0.27 * rc * psi)).powi(2) + (1.0 / (g * pn * psi)).powi(2))
+            + vx.powi(2) * rho * rho * ld.powi(2) / (0.27_f64.powi(2) * rc * psi.powi(2))
+            + vx / (0.27_f64.powi(2) * ds * z);
+        let c = pn * g * vx / (0.27 * rc);
+        let b = ra + (ra + rc) * c * c * ld.powi(2);
+        let gamma = 2.0 * (ra + rc) * c * c * psi * ld;
+        (a, b, gamma)
+    }
+
     #[test]
     fn coefficients_match_hand_evaluation_of_28_26f_26g() {
         // v_x = 10 m/s, D_s = 15, Z = 1000 N (front) / 1400 N (rear), r = 0.27 m.
         let (a, b, g) = coefficients(&front(), &wheel(15.0, 1000.0), 10.0, 0.27);
-        let rho: f64 = 0.0015 / 0.0013;
-        let a_hand = 0.142
-            * ((10.0 * rho * 0.0013 / (0.27 * 300.15 * 0.126)).powi(2)
-                + (1.0 / (1.0 * 12.0 * 0.126_f64)).powi(2))
-            + 10.0_f64.powi(2) * rho * rho * 0.0013_f64.powi(2)
-                / (0.27_f64.powi(2) * 300.15 * 0.126_f64.powi(2))
-            + 10.0 / (0.27_f64.powi(2) * 15.0 * 1000.0);
-        let c = 12.0 * 1.0 * 10.0 / (0.27 * 300.15);
-        let b_hand = 0.142 + (0.142 + 300.15) * c * c * 0.0013_f64.powi(2);
-        let g_hand = 2.0 * (0.142 + 300.15) * c * c * 0.126 * 0.0013;
-        assert!(close(a, a_hand, 1e-14) && close(b, b_hand, 1e-14) && close(g, g_hand, 1e-14));
+        let (ah, bh, gh) = hand_coefficients(
+            0.142, 300.15, 0.0013, 0.0015, 0.126, 12.0, 1.0, 10.0, 15.0, 1000.0,
+        );
+        assert!(close(a, ah, 1e-14) && close(b, bh, 1e-14) && close(g, gh, 1e-14));
         // Calculator values of the same expressions.
         assert!(close(a, 0.071_906_279_0, 1e-9), "{a}");
         assert!(close(b, 0.143_112_727_3, 1e-9), "{b}");
         assert!(close(g, 0.215_697_903_5, 1e-9), "{g}");
 
         let (a, b, g) = coefficients(&rear(), &wheel(15.0, 1400.0), 10.0, 0.27);
-        let rho: f64 = 0.00068 / 0.00062;
-        let a_hand = 0.082
-            * ((10.0 * rho * 0.00062 / (0.27 * 300.13 * 0.181)).powi(2)
-                + (1.0 / (5.033 * 10.0 * 0.181_f64)).powi(2))
-            + 10.0_f64.powi(2) * rho * rho * 0.00062_f64.powi(2)
-                / (0.27_f64.powi(2) * 300.13 * 0.181_f64.powi(2))
-            + 10.0 / (0.27_f64.powi(2) * 15.0 * 1400.0);
-        let c = 10.0 * 5.033 * 10.0 / (0.27 * 300.13);
-        let b_hand = 0.082 + (0.082 + 300.13) * c * c * 0.00062_f64.powi(2);
-        let g_hand = 2.0 * (0.082 + 300.13) * c * c * 0.181 * 0.00062;
-        assert!(close(a, a_hand, 1e-14) && close(b, b_hand, 1e-14) && close(g, g_hand, 1e-14));
+        let (ah, bh, gh) = hand_coefficients(
+            0.082, 300.13, 0.00062, 0.00068, 0.181, 10.0, 5.033, 10.0, 15.0, 1400.0,
+        );
+        assert!(close(a, ah, 1e-14) && close(b, bh, 1e-14) && close(g, gh, 1e-14));
         assert!(close(a, 0.007_584_736_85, 1e-9), "{a}");
         assert!(close(b, 0.086_451_628_79, 1e-9), "{b}");
         assert!(close(g, 2.599_176_811_5, 1e-9), "{g}");

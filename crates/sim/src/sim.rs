@@ -99,6 +99,12 @@ impl Simulation {
         let model = base
             .with_payload(scenario.scenario.payload_kg)
             .map_err(|e| e.in_file(&scenario.file))?;
+        Self::with_model(scenario, model)
+    }
+
+    /// A simulation of `scenario` with a given vehicle model instead of the one it names (for
+    /// studies that change the model in code).
+    pub fn with_model(scenario: &ResolvedScenario, model: VehicleModel) -> Result<Self, SimError> {
         let s = &scenario.scenario;
         let world = VehicleWorld::new(&model, s.control_period_s, s.physics, s.initial_speed_mps);
         let controller =
@@ -211,14 +217,18 @@ impl Simulation {
             self.wheels[i].state = state;
             self.wheels[i].omega_m_radps = state.omega_w_radps * w.gear_ratio;
         }
+        // The road under each wheel now: used by the next step's tyres and, through D_s, by
+        // its controller.
+        for (mu, w) in self.mu.iter_mut().zip(&self.wheels) {
+            *mu = self.friction.mu_at(self.t_s, w.contact.contact_x_ws_m);
+        }
         for (k, &i) in self.driven.iter().enumerate() {
             let w = &self.wheels[i];
             self.omega_m[k] = w.omega_m_radps;
             self.applied_torque[k] = w.motor.torque_nm;
             self.driven_load[k] = w.contact.fz_n;
-            let mu = self.friction.mu_at(self.t_s, w.contact.contact_x_ws_m);
             self.driven_stiffness[k] =
-                evsim_tyre::driving_stiffness(&self.model.wheels[i].tyre.longitudinal, mu);
+                evsim_tyre::driving_stiffness(&self.model.wheels[i].tyre.longitudinal, self.mu[i]);
         }
     }
 
@@ -251,11 +261,6 @@ impl Simulation {
             p_in_w += op.p_in_w;
             self.wheels[i].motor = op;
             self.wheels[i].command = cmd;
-        }
-        for i in 0..self.model.wheels.len() {
-            self.mu[i] = self
-                .friction
-                .mu_at(self.t_s, self.wheels[i].contact.contact_x_ws_m);
         }
         self.world.step(
             &self.model,
