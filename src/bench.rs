@@ -26,11 +26,21 @@ pub struct BenchReport {
     pub real_time_factor: f64,
     /// Wall time per control step of the full run, µs.
     pub us_per_step: f64,
+    /// rapier bodies in the scene (links on rigid joints are merged into their parent).
+    pub bodies: usize,
+    /// rapier joints in the scene.
+    pub joints: usize,
     /// Wall time per step of the bare rapier scene (same bodies, joints, integration
     /// parameters; no tyre, motor, EMS, bevy or logging work), µs.
     pub bare_rapier_us_per_step: f64,
     /// `us_per_step / bare_rapier_us_per_step`.
     pub overhead_ratio: f64,
+    /// The same bare scene with every body's external force reset through rapier's API each
+    /// step, as applying any force requires: rapier then rebuilds its joint assembly every
+    /// step, a cost of the engine that no forced scene avoids, µs.
+    pub bare_rapier_forced_us_per_step: f64,
+    /// `us_per_step / bare_rapier_forced_us_per_step`.
+    pub overhead_vs_forced_ratio: f64,
     /// Peak resident memory of this process, MB (Linux `VmHWM`; absent elsewhere).
     pub peak_rss_mb: Option<f64>,
 }
@@ -57,18 +67,25 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
     let steps = sim.steps;
 
     let sc = &s.scenario;
-    let mut bare = VehicleWorld::new(
-        &model,
-        sc.control_period_s,
-        sc.physics,
-        sc.initial_speed_mps,
-    );
     let bare_steps = steps * u64::from(sc.physics.substeps.max(1));
-    let started = Instant::now();
-    for _ in 0..bare_steps {
-        bare.step_bare();
-    }
-    let bare_s = started.elapsed().as_secs_f64();
+    let bare = |touch_bodies: bool| {
+        let mut world = VehicleWorld::new(
+            &model,
+            sc.control_period_s,
+            sc.physics,
+            sc.initial_speed_mps,
+        );
+        let started = Instant::now();
+        for _ in 0..bare_steps {
+            world.step_bare(touch_bodies);
+        }
+        (
+            started.elapsed().as_secs_f64(),
+            world.body_and_joint_counts(),
+        )
+    };
+    let (bare_s, (bodies, joints)) = bare(false);
+    let (forced_s, _) = bare(true);
     let per = |total: f64| 1e6 * total / steps.max(1) as f64;
     Ok(BenchReport {
         scenario: s.name,
@@ -77,8 +94,12 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
         wall_s,
         real_time_factor: sim.t_s / wall_s,
         us_per_step: per(wall_s),
+        bodies,
+        joints,
         bare_rapier_us_per_step: per(bare_s),
         overhead_ratio: wall_s / bare_s,
+        bare_rapier_forced_us_per_step: per(forced_s),
+        overhead_vs_forced_ratio: wall_s / forced_s,
         peak_rss_mb: peak_rss_mb(),
     })
 }

@@ -264,10 +264,13 @@ fn run_command(command: Command) -> Result<(), AppError> {
                     r.wall_s, r.real_time_factor, r.us_per_step
                 );
                 println!(
-                    "  bare rapier  {:.2} µs/step (same bodies, joints, parameters)",
-                    r.bare_rapier_us_per_step
+                    "  bare rapier  {:.2} µs/step ({} bodies, {} joints, same parameters): overhead {:.2}x",
+                    r.bare_rapier_us_per_step, r.bodies, r.joints, r.overhead_ratio
                 );
-                println!("  overhead     {:.2}x", r.overhead_ratio);
+                println!(
+                    "  bare rapier with the force API touched every step {:.2} µs/step: overhead {:.2}x",
+                    r.bare_rapier_forced_us_per_step, r.overhead_vs_forced_ratio
+                );
                 if let Some(mb) = r.peak_rss_mb {
                     println!("  peak memory  {mb:.1} MB");
                 }

@@ -419,8 +419,15 @@ fn bench_runs_and_reports_its_measures() {
         "us_per_step",
         "bare_rapier_us_per_step",
         "overhead_ratio",
+        "bare_rapier_forced_us_per_step",
+        "overhead_vs_forced_ratio",
     ] {
         assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
     }
+    // The preset's knuckles are rigid by default: chassis and three wheels on three spin joints.
+    assert_eq!(
+        (v["bodies"].as_u64(), v["joints"].as_u64()),
+        (Some(4), Some(3))
+    );
     assert!(dir.join("timeseries.csv").exists());
 }

@@ -58,6 +58,37 @@ fn settled_static_loads_match_statics_within_1_percent() {
     }
 }
 
+/// Settled loads of the 4- and 6-wheel variants against hand statics. Four wheels: moment
+/// balance about each axle, split evenly between left and right. Six wheels (statically
+/// indeterminate): with a rigid chassis on equal tyre springs each load is c0 + c1 x_i, and
+/// c0, c1 follow from the force and pitch-moment balance.
+#[test]
+fn settled_loads_of_the_four_and_six_wheel_variants_match_statics_within_1_percent() {
+    for name in ["four_wheel_ev", "six_wheel_ev"] {
+        let model = VehicleModel::load(&repo().join(format!("models/{name}.urdf")), None)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let weight = model.total_mass_kg() * G;
+        let x_cog = model.cog_cs().x;
+        let x: Vec<f64> = model.wheels.iter().map(|w| w.centre_cs.x).collect();
+        let n = x.len() as f64;
+        let (sx, sxx) = (x.iter().sum::<f64>(), x.iter().map(|v| v * v).sum::<f64>());
+        // [n sx; sx sxx] [c0; c1] = [W; W x_cog]
+        let det = n * sxx - sx * sx;
+        let c0 = (weight * sxx - sx * weight * x_cog) / det;
+        let c1 = (n * weight * x_cog - sx * weight) / det;
+        if name == "four_wheel_ev" {
+            let l = x[0] - x[2];
+            let front = weight * (x_cog - x[2]) / (2.0 * l);
+            assert!((c0 + c1 * x[0] - front).abs() < 1e-6 * weight, "{name}");
+        }
+        let z = settled_wheel_loads_n(&model, 0.001, 3.0, 0.807);
+        for (zi, xi) in z.iter().zip(&x) {
+            let expected = c0 + c1 * xi;
+            assert!((zi / expected - 1.0).abs() < 0.01, "{name}: {z:?}, x {x:?}");
+        }
+    }
+}
+
 #[test]
 fn steady_acceleration_load_transfer_matches_a1_a2_within_3_percent() {
     // 2 m/s² from rest on a dry road with the equal-split speed controller. (a1)/(a2) leave out
@@ -305,7 +336,8 @@ fn energy_bookkeeping() {
 
 /// The first urban part of the NEDC (ECE-15, 195 s) with the PI controller, in one joint
 /// formulation.
-fn ece_run(joints: &str) -> Simulation {
+/// The NEDC's first ECE cycle under a PI driver, with extra `[physics]` settings.
+fn ece_run(physics: &str) -> Simulation {
     let mut sim = simulation(&format!(
         r#"
         vehicle = "../models/three_wheel_ev.urdf"
@@ -317,7 +349,7 @@ fn ece_run(joints: &str) -> Simulation {
         [controller]
         kind = "speed_pi"
         [physics]
-        joints = "{joints}"
+        {physics}
         "#
     ));
     while !sim.finished() {
@@ -326,24 +358,40 @@ fn ece_run(joints: &str) -> Simulation {
     sim
 }
 
+/// Reduced coordinates (joints exact) against the impulse joints with the default single
+/// solver iteration and rigid knuckles, with 4 iterations, and with servo-held knuckles (which
+/// need the 4 iterations: with one, their joints separate by 0.3 mm).
 #[test]
-fn impulse_and_multibody_joints_agree() {
-    let (imp, mb) = (ece_run("impulse"), ece_run("multibody"));
-    // Reduced coordinates: no separation at all; impulse joints: micrometres.
+fn joint_formulations_and_solver_settings_agree() {
+    let mb = ece_run("joints = \"multibody\"");
     assert!(
         mb.stats.joint_error_max_m < 1e-12 && mb.stats.joint_error_max_rad < 1e-12,
         "{:?}",
         mb.stats
     );
-    assert!(imp.stats.joint_error_max_m < 1e-4, "{:?}", imp.stats);
-    let (ei, em) = (imp.energy_in_j, mb.energy_in_j);
-    assert!((ei / em - 1.0).abs() < 1e-3, "energy {ei} vs {em}");
-    assert!(
-        (imp.distance_m() - mb.distance_m()).abs() < 0.01,
-        "{} vs {}",
-        imp.distance_m(),
-        mb.distance_m()
-    );
+    for physics in [
+        "",
+        "solver_iterations = 4",
+        "steering = \"servo\"\nsolver_iterations = 4",
+    ] {
+        let imp = ece_run(physics);
+        assert!(
+            imp.stats.joint_error_max_m < 1e-4,
+            "{physics}: {:?}",
+            imp.stats
+        );
+        let (ei, em) = (imp.energy_in_j, mb.energy_in_j);
+        assert!(
+            (ei / em - 1.0).abs() < 1e-3,
+            "{physics}: energy {ei} vs {em}"
+        );
+        assert!(
+            (imp.distance_m() - mb.distance_m()).abs() < 0.01,
+            "{physics}: {} vs {}",
+            imp.distance_m(),
+            mb.distance_m()
+        );
+    }
 }
 
 #[test]

@@ -47,6 +47,21 @@ pub enum JointFormulation {
     Multibody,
 }
 
+/// How the URDF's steering joints are simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SteeringJoints {
+    /// No steering command exists yet, so each knuckle is rigid at zero steer: it is merged into
+    /// its parent body (mass, centre of mass and inertia added), which takes its body and its
+    /// joint out of rapier's solver. Default.
+    #[default]
+    Rigid,
+    /// Each knuckle is its own body on a revolute joint, held at zero steer by a position servo
+    /// (`steer_stiffness_nm_per_rad`, `steer_damping_nms_per_rad`). Use it with
+    /// `solver_iterations = 4`: with one, these joints separate by up to 0.3 mm over an NEDC.
+    Servo,
+}
+
 /// Physics settings that are not vehicle properties.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -60,14 +75,21 @@ pub struct PhysicsSettings {
     /// spins out, which the paper's tests do not study.
     #[serde(default)]
     pub longitudinal_only: bool,
-    /// rapier solver iterations (its internal substeps) per physics step (default 4, rapier's).
+    /// Steering joints rigid (default) or servo-held.
+    #[serde(default)]
+    pub steering: SteeringJoints,
+    /// rapier solver iterations (its internal substeps) per physics step (default 1; rapier's
+    /// own default is 4). For this jointed tree without contacts one is enough: in the eleven
+    /// runs of `evsim reproduce all` the energy agrees with 4 iterations to 3·10⁻⁷ (1·10⁻⁴ for
+    /// Methods 1 and 2, whose low-speed limit cycle amplifies any difference) and the joints
+    /// separate by at most 13 µm (0.8 µm with 4), at half the cost.
     #[serde(default = "solver_iterations")]
     pub solver_iterations: usize,
     /// Physics sub-steps per control period (default 1).
     #[serde(default = "one")]
     pub substeps: u32,
-    /// Stiffness of the position servo that holds a steering joint at its command, N m/rad
-    /// (default 2e4).
+    /// Stiffness of the position servo that holds a steering joint at its command when
+    /// `steering = "servo"`, N m/rad (default 2e4).
     #[serde(default = "steer_stiffness")]
     pub steer_stiffness_nm_per_rad: f64,
     /// Damping of that servo, N m s/rad (default 400).
@@ -79,7 +101,7 @@ fn one() -> u32 {
     1
 }
 fn solver_iterations() -> usize {
-    4
+    1
 }
 fn steer_stiffness() -> f64 {
     2.0e4
@@ -93,6 +115,7 @@ impl Default for PhysicsSettings {
         Self {
             joints: JointFormulation::default(),
             longitudinal_only: false,
+            steering: SteeringJoints::default(),
             solver_iterations: solver_iterations(),
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
@@ -134,11 +157,100 @@ struct BodyProps {
     inertia_ls: Matrix,
 }
 
+/// How the links map onto rapier bodies: a link on a fixed joint, or on a steering joint held
+/// rigid, is merged into its parent's body; every other link is a body of its own.
+struct BodyLayout {
+    link_body: Vec<usize>,
+    link_in_body: Vec<Isometry3<f64>>,
+    /// The link each body is made from (its frame is the body frame).
+    root_link: Vec<usize>,
+    props: Vec<BodyProps>,
+}
+
+impl BodyLayout {
+    fn of(model: &VehicleModel, steering: SteeringJoints) -> Self {
+        let n = model.links.len();
+        let mut link_body = vec![0; n];
+        let mut link_in_body = vec![Isometry3::identity(); n];
+        let mut root_link = Vec::new();
+        // Links come parent first (breadth-first from the chassis).
+        for (i, link) in model.links.iter().enumerate() {
+            let merged = match (link.parent, &link.joint) {
+                (Some(parent), Some(joint)) => match joint.kind {
+                    JointKind::Fixed => Some(parent),
+                    JointKind::Steer { .. } if steering == SteeringJoints::Rigid => Some(parent),
+                    _ => None,
+                },
+                _ => None,
+            };
+            if let (Some(parent), Some(joint)) = (merged, &link.joint) {
+                link_body[i] = link_body[parent];
+                link_in_body[i] = link_in_body[parent] * joint.origin;
+            } else {
+                link_body[i] = root_link.len();
+                root_link.push(i);
+            }
+        }
+        let props = (0..root_link.len())
+            .map(|b| {
+                let members = (0..n).filter(|&i| link_body[i] == b);
+                let parts: Vec<(f64, Vector3<f64>, Matrix3<f64>)> = members
+                    .map(|i| {
+                        let link = &model.links[i];
+                        let mut inertia = link.inertia_ls;
+                        if let Some(w) = model.wheels.iter().find(|w| w.link == i) {
+                            // The rotor spins with the wheel through the gear: J_w + G² J_m (eq. 5).
+                            let a = w.axle_ls.into_inner();
+                            inertia += a * a.transpose() * w.reflected_rotor_inertia_kgm2();
+                        }
+                        let pose = link_in_body[i];
+                        let rot = pose.rotation.to_rotation_matrix();
+                        let com = pose * nalgebra::Point3::from(link.com_ls);
+                        (link.mass_kg, com.coords, rot * inertia * rot.transpose())
+                    })
+                    .collect();
+                combined_props(&parts)
+            })
+            .collect();
+        Self {
+            link_body,
+            link_in_body,
+            root_link,
+            props,
+        }
+    }
+}
+
+/// Mass properties of rigidly joined parts (mass, centre of mass and inertia about it, in one
+/// frame): masses add, and each inertia moves to the common centre by the parallel-axis theorem.
+fn combined_props(parts: &[(f64, Vector3<f64>, Matrix3<f64>)]) -> BodyProps {
+    let mass: f64 = parts.iter().map(|p| p.0).sum();
+    let com = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / mass;
+    let inertia = parts
+        .iter()
+        .map(|(m, c, i)| {
+            let d = c - com;
+            i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m
+        })
+        .sum::<Matrix3<f64>>();
+    BodyProps {
+        mass_kg: mass,
+        com_ls: to_glam(&com),
+        inertia_ls: matrix_of(&inertia),
+    }
+}
+
 /// The scene.
 pub struct VehicleWorld {
     world: PhysicsWorld,
+    /// One rapier body per link, except links merged into their parent (rigid joints).
     bodies: Vec<RigidBodyHandle>,
+    /// Mass properties of each body (its merged links included), body frame.
     props: Vec<BodyProps>,
+    /// The body each link belongs to.
+    link_body: Vec<usize>,
+    /// Pose of each link frame in its body's frame (identity for the link a body is made from).
+    link_in_body: Vec<Isometry3<f64>>,
     ground: ColliderHandle,
     tyres: Vec<TransientSlip>,
     /// Control period, s.
@@ -177,6 +289,10 @@ impl VehicleWorld {
         world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
         world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
         world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        // The vehicle's bodies have no colliders (the tyres find the road by ray casts), so
+        // continuous collision detection has nothing to do; off, it stops costing a velocity
+        // check per body and step (results bit-identical).
+        world.integration_parameters.max_ccd_substeps = 0;
 
         // Flat road: the top face of a large fixed box lies at z = 0.
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
@@ -188,55 +304,42 @@ impl VehicleWorld {
             &mut world.bodies,
         );
 
+        let layout = BodyLayout::of(model, settings.steering);
         let chassis_pose = equilibrium_pose(model);
-        let mut bodies = Vec::with_capacity(model.links.len());
-        let mut props = Vec::with_capacity(model.links.len());
-        for (i, link) in model.links.iter().enumerate() {
-            let mut inertia = link.inertia_ls;
-            if let Some(w) = model.wheels.iter().find(|w| w.link == i) {
-                // The rotor spins with the wheel through the gear: J_w + G² J_m (eq. 5).
-                let a = w.axle_ls.into_inner();
-                inertia += a * a.transpose() * w.reflected_rotor_inertia_kgm2();
-            }
-            let body_props = BodyProps {
-                mass_kg: link.mass_kg,
-                com_ls: to_glam(&link.com_ls),
-                inertia_ls: matrix_of(&inertia),
-            };
-            props.push(body_props);
+        let mut bodies = Vec::with_capacity(layout.props.len());
+        for (b, body_props) in layout.props.iter().enumerate() {
             let mprops = MassProperties::with_inertia_matrix(
                 body_props.com_ls,
                 body_props.mass_kg,
                 body_props.inertia_ls,
             );
+            let root = &model.links[layout.root_link[b]];
             let mut builder = RigidBodyBuilder::dynamic()
-                .pose(pose_of(&(chassis_pose * link.pose_cs)))
+                .pose(pose_of(&(chassis_pose * root.pose_cs)))
                 .additional_mass_properties(mprops)
                 .can_sleep(false);
-            if i == 0 && settings.longitudinal_only {
+            if b == 0 && settings.longitudinal_only {
                 builder = builder.locked_axes(
                     LockedAxes::TRANSLATION_LOCKED_Y
                         | LockedAxes::ROTATION_LOCKED_X
                         | LockedAxes::ROTATION_LOCKED_Z,
                 );
             }
-            let body = builder.build();
-            bodies.push(world.bodies.insert(body));
+            bodies.push(world.bodies.insert(builder.build()));
         }
         for (i, link) in model.links.iter().enumerate() {
             let (Some(parent), Some(joint)) = (link.parent, &link.joint) else {
                 continue;
             };
+            if layout.link_body[i] == layout.link_body[parent] {
+                continue; // merged: no joint
+            }
             let axis = to_glam(&joint.axis.into_inner());
             let align = align_x(axis);
-            let mut frame1 = pose_of(&joint.origin);
+            let mut frame1 = pose_of(&(layout.link_in_body[parent] * joint.origin));
             frame1.rotation *= align;
             let frame2 = Pose::from_rotation(align);
-            let mask = match joint.kind {
-                JointKind::Fixed => JointAxesMask::LOCKED_FIXED_AXES,
-                _ => JointAxesMask::LOCKED_REVOLUTE_AXES,
-            };
-            let mut builder = GenericJointBuilder::new(mask)
+            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(frame1)
                 .local_frame2(frame2);
             if let JointKind::Steer {
@@ -254,16 +357,16 @@ impl VehicleWorld {
                         settings.steer_damping_nms_per_rad,
                     );
             }
+            let (b1, b2) = (
+                bodies[layout.link_body[parent]],
+                bodies[layout.link_body[i]],
+            );
             match settings.joints {
                 JointFormulation::Impulse => {
-                    world
-                        .impulse_joints
-                        .insert(bodies[parent], bodies[i], builder.build(), true);
+                    world.impulse_joints.insert(b1, b2, builder.build(), true);
                 }
                 JointFormulation::Multibody => {
-                    world
-                        .multibody_joints
-                        .insert(bodies[parent], bodies[i], builder.build(), true);
+                    world.multibody_joints.insert(b1, b2, builder.build(), true);
                 }
             }
         }
@@ -279,7 +382,9 @@ impl VehicleWorld {
         let mut out = Self {
             world,
             bodies,
-            props,
+            props: layout.props,
+            link_body: layout.link_body,
+            link_in_body: layout.link_in_body,
             ground,
             tyres: vec![TransientSlip::default(); model.wheels.len()],
             dt_s,
@@ -291,8 +396,32 @@ impl VehicleWorld {
 
     /// One bare rapier step of the scene, with no tyre, motor or drag forces (the baseline of
     /// `evsim bench`: the engine's own cost for the same bodies, joints and parameters).
-    pub fn step_bare(&mut self) {
+    ///
+    /// With `touch_bodies`, every body's external force and torque is first reset through
+    /// rapier's API, as any scene with external forces must do each step. rapier 0.36 marks a
+    /// body it hands out mutably as modified, and a modified body with impulse joints makes it
+    /// rebuild its joint assembly in that step: this variant measures that cost apart.
+    pub fn step_bare(&mut self, touch_bodies: bool) {
+        if touch_bodies {
+            for b in &self.bodies {
+                let rb = &mut self.world.bodies[*b];
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
         self.world.step();
+    }
+
+    /// Number of rapier bodies and joints in the scene.
+    pub fn body_and_joint_counts(&self) -> (usize, usize) {
+        let joints = self.world.impulse_joints.len()
+            + self
+                .world
+                .multibody_joints
+                .multibodies()
+                .map(|m| m.num_links().saturating_sub(1))
+                .sum::<usize>();
+        (self.bodies.len(), joints)
     }
 
     /// Control period, s.
@@ -305,13 +434,13 @@ impl VehicleWorld {
         // Along the road, not along the (slightly pitched) chassis axis.
         let heading = (self.world.bodies[self.bodies[0]].rotation() * Vector::X).with_z(0.0);
         let v = heading.normalize_or_zero() * speed_mps;
-        for (i, h) in self.bodies.iter().enumerate() {
+        for (b, h) in self.bodies.iter().enumerate() {
             let rb = &mut self.world.bodies[*h];
             rb.set_linvel(v, true);
             let spin = model
                 .wheels
                 .iter()
-                .find(|w| w.link == i)
+                .find(|w| self.link_body[w.link] == b)
                 .map_or(Vector::ZERO, |w| {
                     rb.rotation() * to_glam(&w.axle_ls.into_inner()) * (speed_mps / w.radius_m)
                 });
@@ -345,7 +474,7 @@ impl VehicleWorld {
             gv[1] = v.y;
             gv[2] = v.z;
             for (assembly_id, body) in ids {
-                if let Some(w) = model.wheels.iter().find(|w| w.link == body) {
+                if let Some(w) = model.wheels.iter().find(|w| self.link_body[w.link] == body) {
                     gv[assembly_id] = speed_mps / w.radius_m;
                 }
             }
@@ -354,9 +483,8 @@ impl VehicleWorld {
 
     fn wheel_frame(&self, model: &VehicleModel, wheel: usize) -> WheelFrame {
         let w = &model.wheels[wheel];
-        let rb = &self.world.bodies[self.bodies[w.link]];
-        let parent = model.links[w.link].parent.unwrap_or(0);
-        let carrier = &self.world.bodies[self.bodies[parent]];
+        let rb = &self.world.bodies[self.bodies[self.link_body[w.link]]];
+        let carrier = &self.world.bodies[self.bodies[self.carrier_body(model, wheel)]];
         let axle = rb.rotation() * to_glam(&w.axle_ls.into_inner());
         WheelFrame {
             centre: rb.translation(),
@@ -365,6 +493,12 @@ impl VehicleWorld {
             omega_abs: rb.angvel().dot(axle),
             centre_vel: rb.linvel(),
         }
+    }
+
+    /// The body that carries a wheel's spin joint (the chassis, or a servo-held knuckle).
+    fn carrier_body(&self, model: &VehicleModel, wheel: usize) -> usize {
+        let link = model.wheels[wheel].link;
+        self.link_body[model.links[link].parent.unwrap_or(0)]
     }
 
     /// Road distance (world x) of a wheel's nominal contact point, m.
@@ -478,7 +612,8 @@ impl VehicleWorld {
             contact_x_ws_m: f.centre.x,
             ..WheelContact::default()
         };
-        let carrier = self.bodies[model.links[w.link].parent.unwrap_or(0)];
+        let body = self.link_body[w.link];
+        let carrier = self.carrier_body(model, i);
         if let Some(hit) = hit {
             let normal = hit.normal;
             let penetration = w.radius_m - hit.time_of_impact;
@@ -495,7 +630,7 @@ impl VehicleWorld {
             // as in eq. (2), and the pitch and roll moments act from road level.
             let point = f.centre + down * w.radius_m;
             let force = heading * forces.fx_n + lateral * forces.fy_n + normal * fz;
-            self.add_force_at(w.link, force, point);
+            self.add_force_at(body, force, point);
             contact.penetration_m = penetration;
             contact.fz_n = fz;
             contact.forces = forces;
@@ -516,8 +651,8 @@ impl VehicleWorld {
         }
         // Motor torque G T_m on the wheel, its reaction on the carrier (so the body pitches).
         let torque = f.axle * wheel_torque_nm;
-        self.world.bodies[self.bodies[w.link]].add_torque(torque, false);
-        self.world.bodies[carrier].add_torque(-torque, false);
+        self.world.bodies[self.bodies[body]].add_torque(torque, false);
+        self.world.bodies[self.bodies[carrier]].add_torque(-torque, false);
         contact
     }
 
@@ -533,25 +668,24 @@ impl VehicleWorld {
         self.add_force_at(0, drag, point);
     }
 
-    /// Worst joint constraint error over all joints: distance between the two joint anchors (m)
-    /// and misalignment of the axes (rad), measured from the rigid-body poses.
+    /// Worst joint constraint error over the simulated joints (merged links have none): distance
+    /// between the two joint anchors (m) and misalignment of the axes (rad), from the body poses.
     pub fn joint_error(&self, model: &VehicleModel) -> (f64, f64) {
         let mut worst = (0.0_f64, 0.0_f64);
         for (i, link) in model.links.iter().enumerate() {
             let (Some(parent), Some(joint)) = (link.parent, &link.joint) else {
                 continue;
             };
-            let p = self.world.bodies[self.bodies[parent]].position();
-            let c = self.world.bodies[self.bodies[i]].position();
-            let expected = *p * pose_of(&joint.origin);
+            let (pb, cb) = (self.link_body[parent], self.link_body[i]);
+            if pb == cb {
+                continue;
+            }
+            let p = self.world.bodies[self.bodies[pb]].position();
+            let c = self.world.bodies[self.bodies[cb]].position();
+            let expected = *p * pose_of(&(self.link_in_body[parent] * joint.origin));
             let dist = (expected.translation - c.translation).length();
             let axis = to_glam(&joint.axis.into_inner());
-            let a1 = expected.rotation * axis;
-            let a2 = c.rotation * axis;
-            let mut ang = a1.angle_between(a2);
-            if let JointKind::Fixed = joint.kind {
-                ang = expected.rotation.angle_between(c.rotation);
-            }
+            let ang = (expected.rotation * axis).angle_between(c.rotation * axis);
             worst = (worst.0.max(dist), worst.1.max(ang));
         }
         worst
@@ -663,7 +797,7 @@ mod tests {
         let mut w = VehicleWorld::new(&model, 0.001, PhysicsSettings::default(), 0.0);
         assert!(w.joint_error(&model).0 < 1e-12);
         // Move the rear wheel 1 mm off its axle and tilt it by 2 mrad.
-        let rb = &mut w.world.bodies[w.bodies[5]];
+        let rb = &mut w.world.bodies[w.bodies[w.link_body[model.wheels[2].link]]];
         let mut pose = *rb.position();
         pose.translation.x += 1e-3;
         pose.rotation = Rotation::from_axis_angle(Vector::X, 2e-3) * pose.rotation;
@@ -671,6 +805,53 @@ mod tests {
         let (m, rad) = w.joint_error(&model);
         assert!((m - 1e-3).abs() < 1e-9, "{m}");
         assert!((rad - 2e-3).abs() < 1e-9, "{rad}");
+    }
+
+    /// Inertia of the whole vehicle about a point, from one layout's bodies.
+    fn inertia_about(
+        layout: &BodyLayout,
+        model: &VehicleModel,
+        point: Vector3<f64>,
+    ) -> Matrix3<f64> {
+        layout
+            .props
+            .iter()
+            .enumerate()
+            .map(|(b, p)| {
+                let pose = model.links[layout.root_link[b]].pose_cs;
+                let rot = pose.rotation.to_rotation_matrix();
+                let com = pose * nalgebra::Point3::new(p.com_ls.x, p.com_ls.y, p.com_ls.z);
+                let i = p.inertia_ls.to_cols_array_2d();
+                let i = Matrix3::from_fn(|r, c| i[c][r]);
+                let d = com.coords - point;
+                rot * i * rot.transpose()
+                    + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg
+            })
+            .sum()
+    }
+
+    #[test]
+    fn rigid_steering_merges_the_knuckles_without_changing_the_mass_properties() {
+        let model = preset();
+        let rigid = BodyLayout::of(&model, SteeringJoints::Rigid);
+        let servo = BodyLayout::of(&model, SteeringJoints::Servo);
+        assert_eq!((rigid.props.len(), servo.props.len()), (4, 6));
+        // Chassis and both knuckles: 310 + 2 * 3 kg.
+        assert!((rigid.props[0].mass_kg - 316.0).abs() < 1e-12);
+        for w in &model.wheels {
+            assert_eq!(rigid.link_body[model.links[w.link].parent.unwrap_or(9)], 0);
+        }
+        // Same total mass and the same inertia tensor about the vehicle's COG.
+        let cog = model.cog_cs();
+        let total = |l: &BodyLayout| l.props.iter().map(|p| p.mass_kg).sum::<f64>();
+        assert!((total(&rigid) - model.total_mass_kg()).abs() < 1e-9);
+        assert!((total(&servo) - model.total_mass_kg()).abs() < 1e-9);
+        let (a, b) = (
+            inertia_about(&rigid, &model, cog),
+            inertia_about(&servo, &model, cog),
+        );
+        assert!((a - b).norm() < 1e-9, "{a} vs {b}");
+        assert!(a[(1, 1)] > 141.6);
     }
 
     #[test]

@@ -87,22 +87,80 @@ impl AeroParams {
     }
 }
 
+/// Longest chain of `extends` files followed; a longer one is taken for a cycle.
+const MAX_EXTENDS_DEPTH: usize = 8;
+
+fn read_table(path: &Path) -> Result<(String, toml::Table), VehicleError> {
+    let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let table = toml::from_str(&text).map_err(|e| VehicleError::Parse {
+        file: path.to_path_buf(),
+        message: toml_error_message(&text, &e),
+    })?;
+    Ok((text, table))
+}
+
+/// `table`, read from `path`, merged over the file its top-level `extends` key names (relative
+/// to `path`), recursively.
+fn with_bases(
+    path: &Path,
+    mut table: toml::Table,
+    depth: usize,
+) -> Result<toml::Table, VehicleError> {
+    let Some(base) = table.remove("extends") else {
+        return Ok(table);
+    };
+    let invalid = |reason: &str| VehicleError::Invalid {
+        file: path.to_path_buf(),
+        field: "extends".into(),
+        value: base.to_string(),
+        reason: reason.into(),
+    };
+    let Some(name) = base.as_str() else {
+        return Err(invalid("must be the file name of another parameter file"));
+    };
+    if depth >= MAX_EXTENDS_DEPTH {
+        return Err(invalid(
+            "the chain of `extends` files is too deep (a cycle?)",
+        ));
+    }
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(name);
+    let (_, base_table) = read_table(&base_path)?;
+    let mut merged = with_bases(&base_path, base_table, depth + 1)?;
+    merge_tables(&mut merged, table);
+    Ok(merged)
+}
+
+/// Merges `top` over `base`: tables merge key by key; values and arrays (such as `wheels`) are
+/// replaced whole.
+fn merge_tables(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge_tables(b, t),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 impl VehicleParams {
-    /// Reads and validates a parameter file, after applying `key=value` overrides.
+    /// Reads and validates a parameter file, after merging it over the file its `extends` key
+    /// names (if any: tables merge key by key, anything else is replaced) and applying
+    /// `key=value` overrides.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, VehicleError> {
-        let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let (text, table) = read_table(path)?;
         let parse_err = |message: String| VehicleError::Parse {
             file: path.to_path_buf(),
             message,
         };
-        let params: Self = if overrides.is_empty() {
+        let params: Self = if overrides.is_empty() && !table.contains_key("extends") {
+            // Deserialised from the text itself, so that errors carry line numbers.
             toml::from_str(&text).map_err(|e| parse_err(toml_error_message(&text, &e)))?
         } else {
-            let mut table: toml::Table =
-                toml::from_str(&text).map_err(|e| parse_err(toml_error_message(&text, &e)))?;
+            let mut table = with_bases(path, table, 0)?;
             for assignment in overrides {
                 crate::apply_toml_override(&mut table, assignment)
                     .map_err(|reason| parse_err(format!("override `{assignment}`: {reason}")))?;
@@ -111,7 +169,7 @@ impl VehicleParams {
                 .try_into()
                 .map_err(|e: toml::de::Error| {
                     parse_err(format!(
-                        "after overrides {overrides:?}: {}",
+                        "after `extends` and overrides {overrides:?}: {}",
                         e.message().replace('\n', " ")
                     ))
                 })?
@@ -195,5 +253,78 @@ pub fn toml_error_message(text: &str, err: &toml::de::Error) -> String {
             format!("line {line}, column {column}: {message}")
         }
         None => message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn models() -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
+    }
+
+    /// Writes `text` to a fresh file in the system's temp dir and returns its path.
+    fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("evsim-params-{}", std::process::id()));
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            panic!("{e}");
+        }
+        let path = dir.join(name);
+        if let Err(e) = std::fs::write(&path, text) {
+            panic!("{e}");
+        }
+        path
+    }
+
+    fn load(path: &Path, overrides: &[String]) -> VehicleParams {
+        VehicleParams::load(path, overrides).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn extends_merges_tables_and_replaces_the_wheel_list() {
+        let base = load(&models().join("three_wheel_ev.toml"), &[]);
+        let four = load(&models().join("four_wheel_ev.toml"), &[]);
+        assert_eq!(four.wheels.len(), 4);
+        assert_eq!(four.wheels[3].joint, "spin_rr");
+        assert_eq!((&four.motors, &four.tyres), (&base.motors, &base.tyres));
+        assert_eq!((four.aero, &four.battery), (base.aero, &base.battery));
+
+        // One field of a table replaced, the rest of the table kept; overrides apply last.
+        let base_path = models().join("three_wheel_ev.toml");
+        let text = format!(
+            "extends = {:?}\n[battery]\ncapacity_ah = 80.0\n",
+            base_path.display().to_string()
+        );
+        let derived = temp_file("derived.toml", &text);
+        let p = load(&derived, &["battery.initial_soc=0.5".into()]);
+        assert_eq!(p.battery.capacity_ah, 80.0);
+        assert_eq!(p.battery.initial_soc, 0.5);
+        assert_eq!(
+            p.battery.internal_resistance_ohm,
+            base.battery.internal_resistance_ohm
+        );
+        assert_eq!(p.wheels, base.wheels);
+    }
+
+    #[test]
+    fn a_bad_or_cyclic_extends_names_the_file_and_the_field() {
+        let cyclic = temp_file("cyclic.toml", "extends = \"cyclic.toml\"\n");
+        let message = match VehicleParams::load(&cyclic, &[]) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("a cycle was accepted"),
+        };
+        assert!(
+            message.contains("cyclic.toml") && message.contains("`extends`"),
+            "{message}"
+        );
+        let number = temp_file("number.toml", "extends = 3\n");
+        assert!(VehicleParams::load(&number, &[]).is_err());
+        let missing = temp_file("missing.toml", "extends = \"nowhere.toml\"\n");
+        let message = match VehicleParams::load(&missing, &[]) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("a missing base was accepted"),
+        };
+        assert!(message.contains("nowhere.toml"), "{message}");
     }
 }
