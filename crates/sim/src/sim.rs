@@ -304,7 +304,7 @@ impl Simulation {
             }
         }
         self.stats.speed_error_sq_integral += (v_ref - vx).powi(2) * dt;
-        let (err_m, err_rad) = self.world.joint_error(&self.model);
+        let (err_m, err_rad) = self.world.joint_error();
         self.stats.joint_error_max_m = self.stats.joint_error_max_m.max(err_m);
         self.stats.joint_error_max_rad = self.stats.joint_error_max_rad.max(err_rad);
     }

@@ -240,6 +240,16 @@ fn combined_props(parts: &[(f64, Vector3<f64>, Matrix3<f64>)]) -> BodyProps {
     }
 }
 
+/// A joint between two bodies, as the joint-error measurement needs it.
+struct SolvedJoint {
+    parent_body: usize,
+    child_body: usize,
+    /// Pose of the child body's frame in the parent body's frame at zero joint angle.
+    origin_in_parent: Pose,
+    /// Rotation axis in the child body's frame.
+    axis: Vector,
+}
+
 /// The scene.
 pub struct VehicleWorld {
     world: PhysicsWorld,
@@ -249,8 +259,8 @@ pub struct VehicleWorld {
     props: Vec<BodyProps>,
     /// The body each link belongs to.
     link_body: Vec<usize>,
-    /// Pose of each link frame in its body's frame (identity for the link a body is made from).
-    link_in_body: Vec<Isometry3<f64>>,
+    /// The joints rapier solves, for the joint-error measurement.
+    joints: Vec<SolvedJoint>,
     ground: ColliderHandle,
     tyres: Vec<TransientSlip>,
     /// Control period, s.
@@ -307,6 +317,7 @@ impl VehicleWorld {
         let layout = BodyLayout::of(model, settings.steering);
         let chassis_pose = equilibrium_pose(model);
         let mut bodies = Vec::with_capacity(layout.props.len());
+        let mut joints = Vec::new();
         for (b, body_props) in layout.props.iter().enumerate() {
             let mprops = MassProperties::with_inertia_matrix(
                 body_props.com_ls,
@@ -336,7 +347,8 @@ impl VehicleWorld {
             }
             let axis = to_glam(&joint.axis.into_inner());
             let align = align_x(axis);
-            let mut frame1 = pose_of(&(layout.link_in_body[parent] * joint.origin));
+            let origin_in_parent = pose_of(&(layout.link_in_body[parent] * joint.origin));
+            let mut frame1 = origin_in_parent;
             frame1.rotation *= align;
             let frame2 = Pose::from_rotation(align);
             let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
@@ -357,10 +369,14 @@ impl VehicleWorld {
                         settings.steer_damping_nms_per_rad,
                     );
             }
-            let (b1, b2) = (
-                bodies[layout.link_body[parent]],
-                bodies[layout.link_body[i]],
-            );
+            let (parent_body, child_body) = (layout.link_body[parent], layout.link_body[i]);
+            joints.push(SolvedJoint {
+                parent_body,
+                child_body,
+                origin_in_parent,
+                axis,
+            });
+            let (b1, b2) = (bodies[parent_body], bodies[child_body]);
             match settings.joints {
                 JointFormulation::Impulse => {
                     world.impulse_joints.insert(b1, b2, builder.build(), true);
@@ -384,7 +400,7 @@ impl VehicleWorld {
             bodies,
             props: layout.props,
             link_body: layout.link_body,
-            link_in_body: layout.link_in_body,
+            joints,
             ground,
             tyres: vec![TransientSlip::default(); model.wheels.len()],
             dt_s,
@@ -668,27 +684,18 @@ impl VehicleWorld {
         self.add_force_at(0, drag, point);
     }
 
-    /// Worst joint constraint error over the simulated joints (merged links have none): distance
-    /// between the two joint anchors (m) and misalignment of the axes (rad), from the body poses.
-    pub fn joint_error(&self, model: &VehicleModel) -> (f64, f64) {
-        let mut worst = (0.0_f64, 0.0_f64);
-        for (i, link) in model.links.iter().enumerate() {
-            let (Some(parent), Some(joint)) = (link.parent, &link.joint) else {
-                continue;
-            };
-            let (pb, cb) = (self.link_body[parent], self.link_body[i]);
-            if pb == cb {
-                continue;
-            }
-            let p = self.world.bodies[self.bodies[pb]].position();
-            let c = self.world.bodies[self.bodies[cb]].position();
-            let expected = *p * pose_of(&(self.link_in_body[parent] * joint.origin));
+    /// Worst joint constraint error over the joints rapier solves (merged links have none):
+    /// distance between the two joint anchors (m) and misalignment of the axes (rad), from the
+    /// body poses.
+    pub fn joint_error(&self) -> (f64, f64) {
+        self.joints.iter().fold((0.0_f64, 0.0_f64), |worst, j| {
+            let p = self.world.bodies[self.bodies[j.parent_body]].position();
+            let c = self.world.bodies[self.bodies[j.child_body]].position();
+            let expected = *p * j.origin_in_parent;
             let dist = (expected.translation - c.translation).length();
-            let axis = to_glam(&joint.axis.into_inner());
-            let ang = (expected.rotation * axis).angle_between(c.rotation * axis);
-            worst = (worst.0.max(dist), worst.1.max(ang));
-        }
-        worst
+            let ang = (expected.rotation * j.axis).angle_between(c.rotation * j.axis);
+            (worst.0.max(dist), worst.1.max(ang))
+        })
     }
 
     /// Mechanical energy of the scene: kinetic (translation, rotation, wheel spin with the
@@ -795,14 +802,14 @@ mod tests {
     fn joint_error_measures_a_displaced_body() {
         let model = preset();
         let mut w = VehicleWorld::new(&model, 0.001, PhysicsSettings::default(), 0.0);
-        assert!(w.joint_error(&model).0 < 1e-12);
+        assert!(w.joint_error().0 < 1e-12);
         // Move the rear wheel 1 mm off its axle and tilt it by 2 mrad.
         let rb = &mut w.world.bodies[w.bodies[w.link_body[model.wheels[2].link]]];
         let mut pose = *rb.position();
         pose.translation.x += 1e-3;
         pose.rotation = Rotation::from_axis_angle(Vector::X, 2e-3) * pose.rotation;
         rb.set_position(pose, false);
-        let (m, rad) = w.joint_error(&model);
+        let (m, rad) = w.joint_error();
         assert!((m - 1e-3).abs() < 1e-9, "{m}");
         assert!((rad - 2e-3).abs() < 1e-9, "{rad}");
     }
