@@ -63,7 +63,7 @@ fn settled_static_loads_match_statics_within_1_percent() {
 /// indeterminate): with a rigid chassis on equal tyre springs each load is c0 + c1 x_i, and
 /// c0, c1 follow from the force and pitch-moment balance.
 #[test]
-fn settled_loads_of_the_four_and_six_wheel_variants_match_statics_within_1_percent() {
+fn settled_loads_of_the_four_and_six_wheel_variants_match_statics_within_half_a_percent() {
     for name in ["four_wheel_ev", "six_wheel_ev"] {
         let model = VehicleModel::load(&repo().join(format!("models/{name}.urdf")), None)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -84,7 +84,10 @@ fn settled_loads_of_the_four_and_six_wheel_variants_match_statics_within_1_perce
         let z = settled_wheel_loads_n(&model, 0.001, 3.0, 0.807);
         for (zi, xi) in z.iter().zip(&x) {
             let expected = c0 + c1 * xi;
-            assert!((zi / expected - 1.0).abs() < 0.01, "{name}: {z:?}, x {x:?}");
+            assert!(
+                (zi / expected - 1.0).abs() < 0.005,
+                "{name}: {z:?}, x {x:?}"
+            );
         }
     }
 }
@@ -334,9 +337,56 @@ fn energy_bookkeeping() {
     assert!(drop > 0.0);
 }
 
-/// The first urban part of the NEDC (ECE-15, 195 s) with the PI controller, in one joint
-/// formulation.
-/// The NEDC's first ECE cycle under a PI driver, with extra `[physics]` settings.
+/// `tests/data/fixed_joint_ev.urdf`: a rear wheel on a bracket held by a URDF fixed joint
+/// (offset, turned 90° about z, tilted inertia) and a yawed knuckle frame. Merged into their
+/// parents' bodies or kept as servo-held bodies, the links must give the same vehicle: joints
+/// closed at the start, settled loads of the statics, the same run.
+#[test]
+fn merged_fixed_and_steering_links_keep_the_physics() {
+    let run = |steering: &str| {
+        let mut sim = simulation(&format!(
+            r#"
+            vehicle = "data/fixed_joint_ev.urdf"
+            [reference]
+            points = [[0.0, 0.0], [1.0, 0.0], [11.0, 10.0], [16.0, 10.0], [21.0, 0.0], [25.0, 0.0]]
+            [friction]
+            mu = 0.807
+            [controller]
+            kind = "speed_pi"
+            [physics]
+            steering = "{steering}"
+            solver_iterations = 4
+            "#
+        ));
+        let at_start = sim.world.joint_error();
+        assert!(
+            at_start.0 < 1e-12 && at_start.1 < 1e-9,
+            "{steering}: {at_start:?}"
+        );
+        while !sim.finished() {
+            sim.step();
+        }
+        assert!(
+            sim.stats.joint_error_max_m < 1e-4,
+            "{steering}: {:?}",
+            sim.stats
+        );
+        sim
+    };
+    let (rigid, servo) = (run("rigid"), run("servo"));
+    let (er, es) = (rigid.energy_in_j, servo.energy_in_j);
+    assert!((er / es - 1.0).abs() < 1e-5, "energy {er} vs {es}");
+    assert!((rigid.distance_m() - servo.distance_m()).abs() < 1e-3);
+
+    let model = &rigid.model;
+    let settled = settled_wheel_loads_n(model, 0.001, 3.0, 0.807);
+    for (z, statics) in settled.iter().zip(model.static_wheel_loads_n()) {
+        assert!((z / statics - 1.0).abs() < 0.005, "{settled:?}");
+    }
+}
+
+/// The first urban part of the NEDC (ECE-15, 195 s) with the PI controller, with extra
+/// `[physics]` settings.
 fn ece_run(physics: &str) -> Simulation {
     let mut sim = simulation(&format!(
         r#"
@@ -358,9 +408,10 @@ fn ece_run(physics: &str) -> Simulation {
     sim
 }
 
-/// Reduced coordinates (joints exact) against the impulse joints with the default single
-/// solver iteration and rigid knuckles, with 4 iterations, and with servo-held knuckles (which
-/// need the 4 iterations: with one, their joints separate by 0.3 mm).
+/// The default impulse joints (one solver iteration, rigid knuckles) against 4 iterations and
+/// against servo-held knuckles (which need the 4 iterations: with one, their joints separate by
+/// 0.3 mm): the same run to 10⁻⁶. Against the multibody (reduced coordinates, joints exact, at
+/// its default 4 iterations): the same energy to 5·10⁻⁴ and distance to 2 mm.
 #[test]
 fn joint_formulations_and_solver_settings_agree() {
     let mb = ece_run("joints = \"multibody\"");
@@ -369,29 +420,32 @@ fn joint_formulations_and_solver_settings_agree() {
         "{:?}",
         mb.stats
     );
+    let reference = ece_run("");
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
     for physics in [
-        "",
         "solver_iterations = 4",
         "steering = \"servo\"\nsolver_iterations = 4",
     ] {
-        let imp = ece_run(physics);
+        let other = ece_run(physics);
         assert!(
-            imp.stats.joint_error_max_m < 1e-4,
+            other.stats.joint_error_max_m < 1e-4,
             "{physics}: {:?}",
-            imp.stats
+            other.stats
         );
-        let (ei, em) = (imp.energy_in_j, mb.energy_in_j);
-        assert!(
-            (ei / em - 1.0).abs() < 1e-3,
-            "{physics}: energy {ei} vs {em}"
-        );
-        assert!(
-            (imp.distance_m() - mb.distance_m()).abs() < 0.01,
-            "{physics}: {} vs {}",
-            imp.distance_m(),
-            mb.distance_m()
-        );
+        let (e, e0) = (other.energy_in_j, reference.energy_in_j);
+        assert!(rel(e, e0) < 1e-6, "{physics}: energy {e} vs {e0}");
+        let (d, d0) = (other.distance_m(), reference.distance_m());
+        assert!((d - d0).abs() < 1e-3, "{physics}: distance {d} vs {d0}");
     }
+    assert!(
+        reference.stats.joint_error_max_m < 1e-4,
+        "{:?}",
+        reference.stats
+    );
+    let (e, em) = (reference.energy_in_j, mb.energy_in_j);
+    assert!(rel(e, em) < 5e-4, "energy {e} vs multibody {em}");
+    let (d, dm) = (reference.distance_m(), mb.distance_m());
+    assert!((d - dm).abs() < 2e-3, "distance {d} vs multibody {dm}");
 }
 
 #[test]

@@ -446,6 +446,14 @@ impl Scenario {
                 "not finite",
             ));
         }
+        if self.physics.solver_iterations == Some(0) {
+            return Err(SimError::invalid(
+                file,
+                "physics.solver_iterations",
+                0,
+                "must be >= 1",
+            ));
+        }
         if self.physics.substeps == 0 {
             return Err(SimError::invalid(
                 file,

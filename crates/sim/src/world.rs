@@ -39,8 +39,8 @@ fn align_x(axis: Vector) -> Rotation {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum JointFormulation {
-    /// rapier impulse joints: constraints between free bodies, solved iteratively. About 3x
-    /// faster; the joints separate by tens of micrometres (reported in every summary).
+    /// rapier impulse joints: constraints between free bodies, solved iteratively. About 2x
+    /// faster; the joints separate by about 10 micrometres (reported in every summary).
     #[default]
     Impulse,
     /// One rapier multibody in reduced coordinates: the joints cannot separate at all.
@@ -78,13 +78,15 @@ pub struct PhysicsSettings {
     /// Steering joints rigid (default) or servo-held.
     #[serde(default)]
     pub steering: SteeringJoints,
-    /// rapier solver iterations (its internal substeps) per physics step (default 1; rapier's
-    /// own default is 4). For this jointed tree without contacts one is enough: in the eleven
-    /// runs of `evsim reproduce all` the energy agrees with 4 iterations to 3·10⁻⁷ (1·10⁻⁴ for
-    /// Methods 1 and 2, whose low-speed limit cycle amplifies any difference) and the joints
-    /// separate by at most 13 µm (0.8 µm with 4), at half the cost.
-    #[serde(default = "solver_iterations")]
-    pub solver_iterations: usize,
+    /// rapier solver iterations (its internal substeps) per physics step, >= 1. Default: 1 with
+    /// impulse joints, 4 (rapier's own default) with the multibody. For the impulse joints of
+    /// this jointed tree without contacts one is enough: in the eleven runs of `evsim reproduce
+    /// all` the energy agrees with 4 iterations to 3·10⁻⁷ (1·10⁻⁴ for Methods 1 and 2, whose
+    /// low-speed limit cycle amplifies any difference) and the joints separate by at most 13 µm
+    /// (0.8 µm with 4), at half the cost. The multibody's energy moves by 6·10⁻⁴ between 1 and
+    /// 4 iterations, so it keeps 4.
+    #[serde(default)]
+    pub solver_iterations: Option<usize>,
     /// Physics sub-steps per control period (default 1).
     #[serde(default = "one")]
     pub substeps: u32,
@@ -100,14 +102,22 @@ pub struct PhysicsSettings {
 fn one() -> u32 {
     1
 }
-fn solver_iterations() -> usize {
-    1
-}
 fn steer_stiffness() -> f64 {
     2.0e4
 }
 fn steer_damping() -> f64 {
     400.0
+}
+
+impl PhysicsSettings {
+    /// The solver iterations in effect: as set, else 1 for impulse joints and 4 for the
+    /// multibody.
+    pub fn solver_iterations(&self) -> usize {
+        self.solver_iterations.unwrap_or(match self.joints {
+            JointFormulation::Impulse => 1,
+            JointFormulation::Multibody => 4,
+        })
+    }
 }
 
 impl Default for PhysicsSettings {
@@ -116,7 +126,7 @@ impl Default for PhysicsSettings {
             joints: JointFormulation::default(),
             longitudinal_only: false,
             steering: SteeringJoints::default(),
-            solver_iterations: solver_iterations(),
+            solver_iterations: None,
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
             steer_damping_nms_per_rad: steer_damping(),
@@ -160,11 +170,22 @@ struct BodyProps {
 /// How the links map onto rapier bodies: a link on a fixed joint, or on a steering joint held
 /// rigid, is merged into its parent's body; every other link is a body of its own.
 struct BodyLayout {
+    /// The body each link belongs to.
     link_body: Vec<usize>,
+    /// Pose of each link's frame in its body's frame (identity for the link a body is made of).
     link_in_body: Vec<Isometry3<f64>>,
     /// The link each body is made from (its frame is the body frame).
     root_link: Vec<usize>,
+    /// Mass properties of each body, its merged links included, in the body frame.
     props: Vec<BodyProps>,
+}
+
+/// One link's mass properties in the frame of the body it is merged into.
+struct MassPart {
+    mass_kg: f64,
+    com_m: Vector3<f64>,
+    /// About `com_m`, body-frame axes, kg m².
+    inertia_kgm2: Matrix3<f64>,
 }
 
 impl BodyLayout {
@@ -194,7 +215,7 @@ impl BodyLayout {
         let props = (0..root_link.len())
             .map(|b| {
                 let members = (0..n).filter(|&i| link_body[i] == b);
-                let parts: Vec<(f64, Vector3<f64>, Matrix3<f64>)> = members
+                let parts: Vec<MassPart> = members
                     .map(|i| {
                         let link = &model.links[i];
                         let mut inertia = link.inertia_ls;
@@ -206,7 +227,11 @@ impl BodyLayout {
                         let pose = link_in_body[i];
                         let rot = pose.rotation.to_rotation_matrix();
                         let com = pose * nalgebra::Point3::from(link.com_ls);
-                        (link.mass_kg, com.coords, rot * inertia * rot.transpose())
+                        MassPart {
+                            mass_kg: link.mass_kg,
+                            com_m: com.coords,
+                            inertia_kgm2: rot * inertia * rot.transpose(),
+                        }
                     })
                     .collect();
                 combined_props(&parts)
@@ -221,16 +246,21 @@ impl BodyLayout {
     }
 }
 
-/// Mass properties of rigidly joined parts (mass, centre of mass and inertia about it, in one
-/// frame): masses add, and each inertia moves to the common centre by the parallel-axis theorem.
-fn combined_props(parts: &[(f64, Vector3<f64>, Matrix3<f64>)]) -> BodyProps {
-    let mass: f64 = parts.iter().map(|p| p.0).sum();
-    let com = parts.iter().map(|p| p.1 * p.0).sum::<Vector3<f64>>() / mass;
+/// Mass properties of rigidly joined parts: masses add, and each inertia moves to the common
+/// centre of mass by the parallel-axis theorem.
+fn combined_props(parts: &[MassPart]) -> BodyProps {
+    let mass: f64 = parts.iter().map(|p| p.mass_kg).sum();
+    let com = parts
+        .iter()
+        .map(|p| p.com_m * p.mass_kg)
+        .sum::<Vector3<f64>>()
+        / mass;
     let inertia = parts
         .iter()
-        .map(|(m, c, i)| {
-            let d = c - com;
-            i + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m
+        .map(|p| {
+            let d = p.com_m - com;
+            p.inertia_kgm2
+                + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg
         })
         .sum::<Matrix3<f64>>();
     BodyProps {
@@ -298,7 +328,7 @@ impl VehicleWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
         world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
-        world.integration_parameters.num_solver_iterations = settings.solver_iterations.max(1);
+        world.integration_parameters.num_solver_iterations = settings.solver_iterations().max(1);
         // The vehicle's bodies have no colliders (the tyres find the road by ray casts), so
         // continuous collision detection has nothing to do; off, it stops costing a velocity
         // check per body and step (results bit-identical).
@@ -843,11 +873,26 @@ mod tests {
         let rigid = BodyLayout::of(&model, SteeringJoints::Rigid);
         let servo = BodyLayout::of(&model, SteeringJoints::Servo);
         assert_eq!((rigid.props.len(), servo.props.len()), (4, 6));
-        // Chassis and both knuckles: 310 + 2 * 3 kg.
-        assert!((rigid.props[0].mass_kg - 316.0).abs() < 1e-12);
+        // Every wheel's carrier is the chassis body.
         for w in &model.wheels {
-            assert_eq!(rigid.link_body[model.links[w.link].parent.unwrap_or(9)], 0);
+            let carrier = model.links[w.link].parent;
+            assert_eq!(carrier.map(|p| rigid.link_body[p]), Some(0));
         }
+        // The chassis body by hand, from the URDF's numbers: chassis 310 kg at
+        // (-0.710097, 0, 0.429032) with Iyy 141.6 kg m², knuckles 3 kg at (0, ±0.55, 0) with
+        // Iyy 0.01 kg m²; Iyy about the common centre by the parallel-axis theorem.
+        let chassis = &rigid.props[0];
+        let (xc, zc) = (310.0 * -0.710097 / 316.0, 310.0 * 0.429032 / 316.0);
+        let iyy = 141.6
+            + 310.0 * ((-0.710097 - xc).powi(2) + (0.429032 - zc).powi(2))
+            + 2.0 * (0.01 + 3.0 * (xc * xc + zc * zc));
+        assert!((chassis.mass_kg - 316.0).abs() < 1e-12);
+        assert!((chassis.com_ls - Vector::new(xc, 0.0, zc)).length() < 1e-12);
+        assert!(
+            (chassis.inertia_ls.y_axis.y - iyy).abs() < 1e-9,
+            "{} vs {iyy}",
+            chassis.inertia_ls.y_axis.y
+        );
         // Same total mass and the same inertia tensor about the vehicle's COG.
         let cog = model.cog_cs();
         let total = |l: &BodyLayout| l.props.iter().map(|p| p.mass_kg).sum::<f64>();
@@ -858,7 +903,6 @@ mod tests {
             inertia_about(&servo, &model, cog),
         );
         assert!((a - b).norm() < 1e-9, "{a} vs {b}");
-        assert!(a[(1, 1)] > 141.6);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! Every field carries its unit in its name; unknown fields are an error.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use evsim_tyre::TyreParams;
 use serde::{Deserialize, Serialize};
@@ -87,50 +87,64 @@ impl AeroParams {
     }
 }
 
-/// Longest chain of `extends` files followed; a longer one is taken for a cycle.
-const MAX_EXTENDS_DEPTH: usize = 8;
-
-fn read_table(path: &Path) -> Result<(String, toml::Table), VehicleError> {
-    let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    let table = toml::from_str(&text).map_err(|e| VehicleError::Parse {
-        file: path.to_path_buf(),
-        message: toml_error_message(&text, &e),
-    })?;
-    Ok((text, table))
+/// One parameter file as written, before merging.
+struct Layer {
+    path: PathBuf,
+    text: String,
+    table: toml::Table,
 }
 
-/// `table`, read from `path`, merged over the file its top-level `extends` key names (relative
-/// to `path`), recursively.
-fn with_bases(
-    path: &Path,
-    mut table: toml::Table,
-    depth: usize,
-) -> Result<toml::Table, VehicleError> {
-    let Some(base) = table.remove("extends") else {
-        return Ok(table);
-    };
-    let invalid = |reason: &str| VehicleError::Invalid {
-        file: path.to_path_buf(),
-        field: "extends".into(),
-        value: base.to_string(),
-        reason: reason.into(),
-    };
-    let Some(name) = base.as_str() else {
-        return Err(invalid("must be the file name of another parameter file"));
-    };
-    if depth >= MAX_EXTENDS_DEPTH {
-        return Err(invalid(
-            "the chain of `extends` files is too deep (a cycle?)",
-        ));
+impl Layer {
+    fn read(path: &Path) -> Result<Self, VehicleError> {
+        let text = std::fs::read_to_string(path).map_err(|source| VehicleError::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let table = toml::from_str(&text).map_err(|e| VehicleError::Parse {
+            file: path.to_path_buf(),
+            message: toml_error_message(&text, &e),
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+            table,
+        })
     }
-    let base_path = path.parent().unwrap_or(Path::new(".")).join(name);
-    let (_, base_table) = read_table(&base_path)?;
-    let mut merged = with_bases(&base_path, base_table, depth + 1)?;
-    merge_tables(&mut merged, table);
-    Ok(merged)
+}
+
+/// The files a parameter file is made of: itself, then the file its top-level `extends` key
+/// names (relative to it), then that file's, and so on.
+fn layers(top: Layer) -> Result<Vec<Layer>, VehicleError> {
+    let mut layers = vec![top];
+    let mut seen = Vec::new();
+    loop {
+        let current = &layers[layers.len() - 1];
+        seen.push(std::fs::canonicalize(&current.path).unwrap_or_else(|_| current.path.clone()));
+        let Some(base) = current.table.get("extends") else {
+            return Ok(layers);
+        };
+        let invalid = |reason: String| VehicleError::Invalid {
+            file: current.path.clone(),
+            field: "extends".into(),
+            value: base.to_string(),
+            reason,
+        };
+        let Some(name) = base.as_str() else {
+            return Err(invalid(
+                "must be the file name of another parameter file".into(),
+            ));
+        };
+        let base_path = current.path.parent().unwrap_or(Path::new(".")).join(name);
+        let canonical = std::fs::canonicalize(&base_path)
+            .map_err(|e| invalid(format!("cannot read {}: {e}", base_path.display())))?;
+        if seen.contains(&canonical) {
+            return Err(invalid(format!(
+                "{} is already in the chain of extended files (a cycle)",
+                base_path.display()
+            )));
+        }
+        layers.push(Layer::read(&base_path)?);
+    }
 }
 
 /// Merges `top` over `base`: tables merge key by key; values and arrays (such as `wheels`) are
@@ -146,35 +160,94 @@ fn merge_tables(base: &mut toml::Table, top: toml::Table) {
     }
 }
 
+/// Whether a table sets the value at a dotted field path (`battery.capacity_ah`,
+/// `wheels[2].motor`): true once the path reaches a value that is not a table.
+fn sets(table: &toml::Table, field: &str) -> bool {
+    let mut node = table;
+    for part in field.split('.') {
+        let key = part.split('[').next().unwrap_or(part);
+        match node.get(key) {
+            Some(toml::Value::Table(t)) => node = t,
+            Some(_) => return true,
+            None => return false,
+        }
+    }
+    true
+}
+
 impl VehicleParams {
     /// Reads and validates a parameter file, after merging it over the file its `extends` key
     /// names (if any: tables merge key by key, anything else is replaced) and applying
-    /// `key=value` overrides.
+    /// `key=value` overrides. An error names the file of the chain the offending value is in.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, VehicleError> {
-        let (text, table) = read_table(path)?;
+        let top = Layer::read(path)?;
         let parse_err = |message: String| VehicleError::Parse {
             file: path.to_path_buf(),
             message,
         };
-        let params: Self = if overrides.is_empty() && !table.contains_key("extends") {
+        if overrides.is_empty() && !top.table.contains_key("extends") {
             // Deserialised from the text itself, so that errors carry line numbers.
-            toml::from_str(&text).map_err(|e| parse_err(toml_error_message(&text, &e)))?
-        } else {
-            let mut table = with_bases(path, table, 0)?;
-            for assignment in overrides {
-                crate::apply_toml_override(&mut table, assignment)
-                    .map_err(|reason| parse_err(format!("override `{assignment}`: {reason}")))?;
+            let params: Self = toml::from_str(&top.text)
+                .map_err(|e| parse_err(toml_error_message(&top.text, &e)))?;
+            params.validate().map_err(|e| e.in_file(path))?;
+            return Ok(params);
+        }
+        let layers = layers(top)?;
+        let mut merged = toml::Table::new();
+        for layer in layers.iter().rev() {
+            merge_tables(&mut merged, layer.table.clone());
+        }
+        merged.remove("extends");
+        for assignment in overrides {
+            if assignment.split('=').next().map(str::trim) == Some("extends") {
+                return Err(parse_err(format!(
+                    "override `{assignment}`: `extends` can only be given in the file"
+                )));
             }
-            toml::Value::Table(table)
+            crate::apply_toml_override(&mut merged, assignment)
+                .map_err(|reason| parse_err(format!("override `{assignment}`: {reason}")))?;
+        }
+        let params: Self =
+            toml::Value::Table(merged)
                 .try_into()
                 .map_err(|e: toml::de::Error| {
-                    parse_err(format!(
-                        "after `extends` and overrides {overrides:?}: {}",
-                        e.message().replace('\n', " ")
-                    ))
-                })?
-        };
-        params.validate().map_err(|e| e.in_file(path))?;
+                    let message = e.message().replace('\n', " ");
+                    // A file whose own text fails with the same message holds the error: report it
+                    // there, with its line (missing fields are expected in a file that extends another).
+                    layers
+                        .iter()
+                        .find_map(|l| match toml::from_str::<Self>(&l.text) {
+                            Err(own) if own.message().replace('\n', " ") == message => {
+                                Some(VehicleError::Parse {
+                                    file: l.path.clone(),
+                                    message: toml_error_message(&l.text, &own),
+                                })
+                            }
+                            _ => None,
+                        })
+                        .unwrap_or_else(|| {
+                            let files: Vec<String> = layers
+                                .iter()
+                                .map(|l| l.path.display().to_string())
+                                .collect();
+                            let with = if overrides.is_empty() {
+                                String::new()
+                            } else {
+                                format!(" and the overrides {overrides:?}")
+                            };
+                            parse_err(format!(
+                                "{message} (after merging {}{with})",
+                                files.join(" over ")
+                            ))
+                        })
+                })?;
+        params.validate().map_err(|e| {
+            let file = layers
+                .iter()
+                .find(|l| sets(&l.table, &e.field))
+                .map_or(path, |l| l.path.as_path());
+            e.in_file(file)
+        })?;
         Ok(params)
     }
 
@@ -231,7 +304,7 @@ impl VehicleParams {
             }
         }
         self.aero.validate()?;
-        self.battery.validate()
+        self.battery.validate().map_err(|e| e.prefixed("battery"))
     }
 }
 
@@ -260,25 +333,46 @@ pub fn toml_error_message(text: &str, err: &toml::de::Error) -> String {
 mod tests {
     use super::*;
 
-    fn models() -> std::path::PathBuf {
+    fn models() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
     }
 
-    /// Writes `text` to a fresh file in the system's temp dir and returns its path.
-    fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("evsim-params-{}", std::process::id()));
-        if let Err(e) = std::fs::create_dir_all(&dir) {
-            panic!("{e}");
+    /// A fresh folder in the system's temp dir, removed when dropped.
+    struct TempDir(PathBuf);
+
+    impl TempDir {
+        fn new(name: &str) -> Self {
+            let dir = std::env::temp_dir().join(format!("evsim-{name}-{}", std::process::id()));
+            if let Err(e) = std::fs::create_dir_all(&dir) {
+                panic!("{e}");
+            }
+            Self(dir)
         }
-        let path = dir.join(name);
-        if let Err(e) = std::fs::write(&path, text) {
-            panic!("{e}");
+
+        fn file(&self, name: &str, text: &str) -> PathBuf {
+            let path = self.0.join(name);
+            if let Err(e) = std::fs::write(&path, text) {
+                panic!("{e}");
+            }
+            path
         }
-        path
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
     }
 
     fn load(path: &Path, overrides: &[String]) -> VehicleParams {
         VehicleParams::load(path, overrides).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn error(path: &Path) -> String {
+        match VehicleParams::load(path, &[]) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("{} was accepted", path.display()),
+        }
     }
 
     #[test]
@@ -291,12 +385,12 @@ mod tests {
         assert_eq!((four.aero, &four.battery), (base.aero, &base.battery));
 
         // One field of a table replaced, the rest of the table kept; overrides apply last.
-        let base_path = models().join("three_wheel_ev.toml");
+        let dir = TempDir::new("extends");
         let text = format!(
             "extends = {:?}\n[battery]\ncapacity_ah = 80.0\n",
-            base_path.display().to_string()
+            models().join("three_wheel_ev.toml").display().to_string()
         );
-        let derived = temp_file("derived.toml", &text);
+        let derived = dir.file("derived.toml", &text);
         let p = load(&derived, &["battery.initial_soc=0.5".into()]);
         assert_eq!(p.battery.capacity_ah, 80.0);
         assert_eq!(p.battery.initial_soc, 0.5);
@@ -305,26 +399,55 @@ mod tests {
             base.battery.internal_resistance_ohm
         );
         assert_eq!(p.wheels, base.wheels);
+        assert!(VehicleParams::load(&derived, &["extends=\"x.toml\"".into()]).is_err());
     }
 
     #[test]
-    fn a_bad_or_cyclic_extends_names_the_file_and_the_field() {
-        let cyclic = temp_file("cyclic.toml", "extends = \"cyclic.toml\"\n");
-        let message = match VehicleParams::load(&cyclic, &[]) {
-            Err(e) => e.to_string(),
-            Ok(_) => panic!("a cycle was accepted"),
-        };
-        assert!(
-            message.contains("cyclic.toml") && message.contains("`extends`"),
-            "{message}"
+    fn extends_errors_name_the_file_that_holds_the_value() {
+        let dir = TempDir::new("extends-errors");
+        let good = std::fs::read_to_string(models().join("three_wheel_ev.toml"))
+            .unwrap_or_else(|e| panic!("{e}"));
+        dir.file(
+            "bad_value.toml",
+            &good.replace("capacity_ah = 60.0", "capacity_ah = -60.0"),
         );
-        let number = temp_file("number.toml", "extends = 3\n");
-        assert!(VehicleParams::load(&number, &[]).is_err());
-        let missing = temp_file("missing.toml", "extends = \"nowhere.toml\"\n");
-        let message = match VehicleParams::load(&missing, &[]) {
-            Err(e) => e.to_string(),
-            Ok(_) => panic!("a missing base was accepted"),
-        };
-        assert!(message.contains("nowhere.toml"), "{message}");
+        dir.file(
+            "typo.toml",
+            &good.replace("capacity_ah = 60.0", "capacty_ah = 60.0"),
+        );
+        dir.file("good.toml", &good);
+        let cases = [
+            // A bad value or an unknown field in the base file: the base file, with the line.
+            (
+                "extends = \"bad_value.toml\"\n",
+                "bad_value.toml: field `battery.capacity_ah` = -60",
+            ),
+            ("extends = \"typo.toml\"\n", "unknown field `capacty_ah`"),
+            // The same in the derived file: the derived file.
+            (
+                "extends = \"good.toml\"\n[battery]\ncapacity_ah = \"x\"\n",
+                "derived.toml: line 3, column 15: invalid type",
+            ),
+            (
+                "extends = \"good.toml\"\n[battery]\ncapacity_ah = -1.0\n",
+                "derived.toml: field `battery.capacity_ah` = -1",
+            ),
+            // A bad `extends` itself: the file that says it.
+            (
+                "extends = \"nowhere.toml\"\n",
+                "derived.toml: field `extends` = \"nowhere.toml\": cannot read",
+            ),
+            (
+                "extends = \"derived.toml\"\n",
+                "derived.toml: field `extends` = \"derived.toml\"",
+            ),
+            ("extends = 3\n", "derived.toml: field `extends` = 3"),
+        ];
+        for (text, expected) in cases {
+            let message = error(&dir.file("derived.toml", text));
+            assert!(message.contains(expected), "{text}: {message}");
+        }
+        let message = error(&dir.file("derived.toml", "extends = \"typo.toml\"\n"));
+        assert!(message.contains("typo.toml: line "), "{message}");
     }
 }
