@@ -4,7 +4,7 @@
 //! rapier contacts.
 
 use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
-use evsim_vehicle::{JointKind, VehicleModel};
+use evsim_vehicle::{JointKind, MassProps, VehicleModel};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rapier3d_f64::parry::query::Ray;
 use rapier3d_f64::prelude::*;
@@ -167,6 +167,16 @@ struct BodyProps {
     inertia_ls: Matrix,
 }
 
+impl From<&MassProps> for BodyProps {
+    fn from(p: &MassProps) -> Self {
+        Self {
+            mass_kg: p.mass_kg,
+            com_ls: to_glam(&p.com_m),
+            inertia_ls: matrix_of(&p.inertia_kgm2),
+        }
+    }
+}
+
 /// How the links map onto rapier bodies: a link on a fixed joint, or on a steering joint held
 /// rigid, is merged into its parent's body; every other link is a body of its own.
 struct BodyLayout {
@@ -177,15 +187,7 @@ struct BodyLayout {
     /// The link each body is made from (its frame is the body frame).
     root_link: Vec<usize>,
     /// Mass properties of each body, its merged links included, in the body frame.
-    props: Vec<BodyProps>,
-}
-
-/// One link's mass properties in the frame of the body it is merged into.
-struct MassPart {
-    mass_kg: f64,
-    com_m: Vector3<f64>,
-    /// About `com_m`, body-frame axes, kg m².
-    inertia_kgm2: Matrix3<f64>,
+    props: Vec<MassProps>,
 }
 
 impl BodyLayout {
@@ -214,27 +216,20 @@ impl BodyLayout {
         }
         let props = (0..root_link.len())
             .map(|b| {
-                let members = (0..n).filter(|&i| link_body[i] == b);
-                let parts: Vec<MassPart> = members
+                let parts: Vec<MassProps> = (0..n)
+                    .filter(|&i| link_body[i] == b)
                     .map(|i| {
-                        let link = &model.links[i];
-                        let mut inertia = link.inertia_ls;
+                        let mut part = model.links[i].mass_props();
                         if let Some(w) = model.wheels.iter().find(|w| w.link == i) {
                             // The rotor spins with the wheel through the gear: J_w + G² J_m (eq. 5).
                             let a = w.axle_ls.into_inner();
-                            inertia += a * a.transpose() * w.reflected_rotor_inertia_kgm2();
+                            part.inertia_kgm2 +=
+                                a * a.transpose() * w.reflected_rotor_inertia_kgm2();
                         }
-                        let pose = link_in_body[i];
-                        let rot = pose.rotation.to_rotation_matrix();
-                        let com = pose * nalgebra::Point3::from(link.com_ls);
-                        MassPart {
-                            mass_kg: link.mass_kg,
-                            com_m: com.coords,
-                            inertia_kgm2: rot * inertia * rot.transpose(),
-                        }
+                        part.transformed(&link_in_body[i])
                     })
                     .collect();
-                combined_props(&parts)
+                MassProps::combined(&parts)
             })
             .collect();
         Self {
@@ -243,30 +238,6 @@ impl BodyLayout {
             root_link,
             props,
         }
-    }
-}
-
-/// Mass properties of rigidly joined parts: masses add, and each inertia moves to the common
-/// centre of mass by the parallel-axis theorem.
-fn combined_props(parts: &[MassPart]) -> BodyProps {
-    let mass: f64 = parts.iter().map(|p| p.mass_kg).sum();
-    let com = parts
-        .iter()
-        .map(|p| p.com_m * p.mass_kg)
-        .sum::<Vector3<f64>>()
-        / mass;
-    let inertia = parts
-        .iter()
-        .map(|p| {
-            let d = p.com_m - com;
-            p.inertia_kgm2
-                + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg
-        })
-        .sum::<Matrix3<f64>>();
-    BodyProps {
-        mass_kg: mass,
-        com_ls: to_glam(&com),
-        inertia_ls: matrix_of(&inertia),
     }
 }
 
@@ -348,7 +319,8 @@ impl VehicleWorld {
         let chassis_pose = equilibrium_pose(model);
         let mut bodies = Vec::with_capacity(layout.props.len());
         let mut joints = Vec::new();
-        for (b, body_props) in layout.props.iter().enumerate() {
+        let props: Vec<BodyProps> = layout.props.iter().map(BodyProps::from).collect();
+        for (b, body_props) in props.iter().enumerate() {
             let mprops = MassProperties::with_inertia_matrix(
                 body_props.com_ls,
                 body_props.mass_kg,
@@ -428,7 +400,7 @@ impl VehicleWorld {
         let mut out = Self {
             world,
             bodies,
-            props: layout.props,
+            props,
             link_body: layout.link_body,
             joints,
             ground,
@@ -844,27 +816,15 @@ mod tests {
         assert!((rad - 2e-3).abs() < 1e-9, "{rad}");
     }
 
-    /// Inertia of the whole vehicle about a point, from one layout's bodies.
-    fn inertia_about(
-        layout: &BodyLayout,
-        model: &VehicleModel,
-        point: Vector3<f64>,
-    ) -> Matrix3<f64> {
-        layout
+    /// The whole vehicle in the chassis frame, from one layout's bodies.
+    fn whole(layout: &BodyLayout, model: &VehicleModel) -> MassProps {
+        let bodies: Vec<MassProps> = layout
             .props
             .iter()
             .enumerate()
-            .map(|(b, p)| {
-                let pose = model.links[layout.root_link[b]].pose_cs;
-                let rot = pose.rotation.to_rotation_matrix();
-                let com = pose * nalgebra::Point3::new(p.com_ls.x, p.com_ls.y, p.com_ls.z);
-                let i = p.inertia_ls.to_cols_array_2d();
-                let i = Matrix3::from_fn(|r, c| i[c][r]);
-                let d = com.coords - point;
-                rot * i * rot.transpose()
-                    + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * p.mass_kg
-            })
-            .sum()
+            .map(|(b, p)| p.transformed(&model.links[layout.root_link[b]].pose_cs))
+            .collect();
+        MassProps::combined(&bodies)
     }
 
     #[test]
@@ -887,22 +847,20 @@ mod tests {
             + 310.0 * ((-0.710097 - xc).powi(2) + (0.429032 - zc).powi(2))
             + 2.0 * (0.01 + 3.0 * (xc * xc + zc * zc));
         assert!((chassis.mass_kg - 316.0).abs() < 1e-12);
-        assert!((chassis.com_ls - Vector::new(xc, 0.0, zc)).length() < 1e-12);
+        assert!((chassis.com_m - Vector3::new(xc, 0.0, zc)).norm() < 1e-12);
         assert!(
-            (chassis.inertia_ls.y_axis.y - iyy).abs() < 1e-9,
+            (chassis.inertia_kgm2[(1, 1)] - iyy).abs() < 1e-9,
             "{} vs {iyy}",
-            chassis.inertia_ls.y_axis.y
+            chassis.inertia_kgm2[(1, 1)]
         );
-        // Same total mass and the same inertia tensor about the vehicle's COG.
-        let cog = model.cog_cs();
-        let total = |l: &BodyLayout| l.props.iter().map(|p| p.mass_kg).sum::<f64>();
-        assert!((total(&rigid) - model.total_mass_kg()).abs() < 1e-9);
-        assert!((total(&servo) - model.total_mass_kg()).abs() < 1e-9);
-        let (a, b) = (
-            inertia_about(&rigid, &model, cog),
-            inertia_about(&servo, &model, cog),
-        );
-        assert!((a - b).norm() < 1e-9, "{a} vs {b}");
+        // Same total mass, the vehicle's COG, and the same inertia tensor about it.
+        let (a, b) = (whole(&rigid, &model), whole(&servo, &model));
+        for w in [a, b] {
+            assert!((w.mass_kg - model.total_mass_kg()).abs() < 1e-9);
+            assert!((w.com_m - model.cog_cs()).norm() < 1e-12);
+        }
+        let (ia, ib) = (a.inertia_kgm2, b.inertia_kgm2);
+        assert!((ia - ib).norm() < 1e-9, "{ia} vs {ib}");
     }
 
     #[test]

@@ -3,12 +3,14 @@
 
 pub mod battery;
 pub mod error;
+pub mod mass;
 pub mod model;
 pub mod motor;
 pub mod overrides;
 pub mod params;
 
 pub use error::{FieldError, VehicleError};
+pub use mass::MassProps;
 pub use model::{JointKind, JointModel, LinkModel, VehicleModel, WheelModel, default_params_path};
 pub use overrides::apply_toml_override;
 pub use params::{AeroParams, VehicleParams, WheelParams, toml_error_message};

@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::battery::BatteryParams;
 use crate::error::{FieldError, VehicleError};
+use crate::mass::MassProps;
 use crate::motor::PmsmParams;
 use crate::params::{AeroParams, VehicleParams};
 
@@ -57,6 +58,17 @@ pub struct LinkModel {
     pub joint: Option<JointModel>,
     /// Pose of the link frame in the chassis frame with all joints at zero.
     pub pose_cs: Isometry3<f64>,
+}
+
+impl LinkModel {
+    /// Mass, centre of mass and inertia of the link, in its own frame.
+    pub fn mass_props(&self) -> MassProps {
+        MassProps {
+            mass_kg: self.mass_kg,
+            com_m: self.com_ls,
+            inertia_kgm2: self.inertia_ls,
+        }
+    }
 }
 
 /// A driven or undriven wheel, numbered as in the paper (1-based, in parameter-file order).
@@ -313,24 +325,14 @@ impl VehicleModel {
         let mut out = self.clone();
         let cog = self.cog_cs();
         let chassis = &mut out.links[0];
-        let com_cs = chassis.pose_cs * nalgebra::Point3::from(chassis.com_ls);
-        let m0 = chassis.mass_kg;
-        let m = m0 + payload_kg;
-        let new_com_cs = (com_cs.coords * m0 + cog * payload_kg) / m;
-        // Parallel-axis theorem: move both masses' inertia to the new centre.
-        let shift = |d: Vector3<f64>, mass: f64| {
-            mass * (Matrix3::identity() * d.norm_squared() - d * d.transpose())
-        };
-        let rot = chassis.pose_cs.rotation.to_rotation_matrix();
-        let inertia_cs = rot * chassis.inertia_ls * rot.transpose()
-            + shift(com_cs.coords - new_com_cs, m0)
-            + shift(cog - new_com_cs, payload_kg);
-        chassis.inertia_ls = rot.transpose() * inertia_cs * rot;
-        chassis.com_ls = chassis
-            .pose_cs
-            .inverse_transform_point(&new_com_cs.into())
-            .coords;
-        chassis.mass_kg = m;
+        // The chassis and a point mass at the COG, merged in the chassis frame, then back in
+        // the link frame.
+        let in_cs = chassis.mass_props().transformed(&chassis.pose_cs);
+        let merged = MassProps::combined(&[in_cs, MassProps::point(payload_kg, cog)])
+            .transformed(&chassis.pose_cs.inverse());
+        chassis.com_ls = merged.com_m;
+        chassis.inertia_ls = merged.inertia_kgm2;
+        chassis.mass_kg = merged.mass_kg;
         Ok(out)
     }
 }
