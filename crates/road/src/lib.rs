@@ -1,0 +1,9 @@
+//! Road geometry for lateral studies, engine-free: reference paths (lines, circular arcs and
+//! clothoids, or smoothed x–y points) with arc length, projection of a point onto the path, and
+//! planar regions for friction maps.
+
+pub mod path;
+pub mod region;
+
+pub use path::{Path, PathConfig, PathSample, Projection, SegmentConfig};
+pub use region::Region;
