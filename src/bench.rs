@@ -59,12 +59,12 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
     let sim = Simulation::new(&s)?;
     std::fs::create_dir_all(out).map_err(AppError::io(out))?;
     let every = (s.scenario.log_every_s / s.scenario.control_period_s).round() as u64;
-    let log = TimeSeriesWriter::create(&out.join("timeseries.csv"), sim.model.wheels.len(), every)?;
-    let model = sim.model.clone();
+    let log = TimeSeriesWriter::create(&out.join("timeseries.csv"), &sim, every)?;
+    let model = sim.model().clone();
     let started = Instant::now();
     let sim = run_headless(sim, Some(log), u64::MAX, |_| {})?;
     let wall_s = started.elapsed().as_secs_f64();
-    let steps = sim.steps;
+    let steps = sim.state().steps;
 
     let sc = &s.scenario;
     let bare_steps = steps * u64::from(sc.physics.substeps.max(1));
@@ -89,10 +89,10 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
     let per = |total: f64| 1e6 * total / steps.max(1) as f64;
     Ok(BenchReport {
         scenario: s.name,
-        simulated_s: sim.t_s,
+        simulated_s: sim.state().t_s,
         steps,
         wall_s,
-        real_time_factor: sim.t_s / wall_s,
+        real_time_factor: sim.state().t_s / wall_s,
         us_per_step: per(wall_s),
         bodies,
         joints,

@@ -34,6 +34,9 @@ enum Command {
         /// The parameter file (default: beside the URDF, extension .toml).
         #[arg(long)]
         params: Option<PathBuf>,
+        /// Road friction for the settled loads and the cornering stiffnesses.
+        #[arg(long, default_value_t = 0.8)]
+        mu: f64,
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -277,7 +280,12 @@ fn run_command(command: Command) -> Result<(), AppError> {
             }
             Ok(())
         }
-        Command::Vehicle { urdf, params, json } => vehicle(&urdf, params.as_deref(), json),
+        Command::Vehicle {
+            urdf,
+            params,
+            mu,
+            json,
+        } => vehicle(&urdf, params.as_deref(), mu, json),
         Command::Optimality { vehicle, mu, json } => optimality(&vehicle, mu, json),
         Command::Reproduce {
             which,
@@ -321,16 +329,29 @@ fn run_command(command: Command) -> Result<(), AppError> {
     }
 }
 
-fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppError> {
+fn vehicle(urdf: &Path, params: Option<&Path>, mu: f64, json: bool) -> Result<(), AppError> {
+    if !(mu.is_finite() && mu > 0.0) {
+        return Err(AppError::Usage(format!(
+            "--mu {mu}: must be a finite number > 0"
+        )));
+    }
     let model = VehicleModel::load(urdf, params)?;
     let statics = model.static_wheel_loads_n();
-    let settled = settled_wheel_loads_n(&model, 0.001, 3.0, 0.8);
+    let settled = settled_wheel_loads_n(&model, 0.001, 3.0, mu);
     let cog = model.cog_cs();
+    let axles = model.axle_geometry();
+    // Cornering stiffness at the static load: the slope of F_y = μ Z f_y(tan α) at α = 0.
+    let cornering: Vec<f64> = model
+        .wheels
+        .iter()
+        .zip(&statics)
+        .map(|(w, z)| mu * z * w.tyre.lateral.slope_at_zero())
+        .collect();
     let wheels: Vec<serde_json::Value> = model
         .wheels
         .iter()
-        .zip(statics.iter().zip(&settled))
-        .map(|(w, (zs, zp))| {
+        .zip(statics.iter().zip(&settled).zip(&cornering))
+        .map(|(w, ((zs, zp), c_alpha))| {
             serde_json::json!({
                 "number": w.number,
                 "joint": w.joint,
@@ -345,6 +366,7 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppErro
                 "equivalent_inertia_kgm2": w.motor.as_ref().map(|_| w.equivalent_inertia_kgm2()),
                 "static_load_statics_n": zs,
                 "static_load_physics_n": zp,
+                "cornering_stiffness_n_per_rad": c_alpha,
             })
         })
         .collect();
@@ -356,6 +378,13 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppErro
             "total_mass_kg": model.total_mass_kg(),
             "cog_cs_m": [cog.x, cog.y, cog.z],
             "cog_height_m": model.cog_height_m(),
+            "wheelbase_m": axles.wheelbase_m,
+            "cog_to_front_axle_m": axles.cog_to_front_axle_m,
+            "cog_to_rear_axle_m": axles.cog_to_rear_axle_m,
+            "front_track_m": axles.front_track_m,
+            "rear_track_m": axles.rear_track_m,
+            "yaw_inertia_kgm2": model.yaw_inertia_kgm2(),
+            "mu": mu,
             "wheels": wheels,
         });
         println!("{doc:#}");
@@ -376,11 +405,27 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppErro
         model.cog_height_m()
     );
     println!(
-        "  wheel  joint        r [m]   centre (chassis) [m]        motor   G       J_w+G²J_m   Z statics  Z physics [N]"
+        "  axles             wheelbase {:.4} m (l_f {:.4}, l_r {:.4}); track front {:.4} m, rear {:.4} m",
+        axles.wheelbase_m,
+        axles.cog_to_front_axle_m,
+        axles.cog_to_rear_axle_m,
+        axles.front_track_m,
+        axles.rear_track_m
     );
-    for (w, (zs, zp)) in model.wheels.iter().zip(statics.iter().zip(&settled)) {
+    println!(
+        "  yaw inertia       {:.3} kg m² about the COG; cornering stiffnesses at μ = {mu}",
+        model.yaw_inertia_kgm2()
+    );
+    println!(
+        "  wheel  joint        r [m]   centre (chassis) [m]        motor   G       J_w+G²J_m   Z statics  Z physics [N]  C_α [N/rad]"
+    );
+    for (w, ((zs, zp), c_alpha)) in model
+        .wheels
+        .iter()
+        .zip(statics.iter().zip(&settled).zip(&cornering))
+    {
         println!(
-            "  {:<5}  {:<11}  {:.3}   ({:+.3}, {:+.3}, {:+.3})   {:<6}  {:<6.3}  {:>8.4}    {:>8.1}   {:>8.1}",
+            "  {:<5}  {:<11}  {:.3}   ({:+.3}, {:+.3}, {:+.3})   {:<6}  {:<6.3}  {:>8.4}    {:>8.1}   {:>8.1}  {:>10.0}",
             w.number,
             w.joint,
             w.radius_m,
@@ -391,7 +436,8 @@ fn vehicle(urdf: &Path, params: Option<&Path>, json: bool) -> Result<(), AppErro
             w.gear_ratio,
             w.spin_inertia_kgm2(),
             zs,
-            zp
+            zp,
+            c_alpha
         );
     }
     Ok(())

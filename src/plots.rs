@@ -347,26 +347,17 @@ pub fn draw_all(
         let mut curves = Vec::new();
         for (key, label) in METHODS {
             let r = run("test1", key)?;
-            let t = r.col("t_s")?;
-            let l: Vec<Vec<f64>> = (1..=3)
-                .map(|i| r.col(&format!("lambda{i}")))
-                .collect::<Result<_, _>>()?;
-            let idx: Vec<usize> = (0..t.len())
-                .filter(|i| t[*i] >= window_s[0] && t[*i] <= window_s[1])
-                .collect();
+            let (x, y) = crate::reproduce::slip_index_in_window(r.series, &r.path, window_s)?;
             curves.push(Curve {
                 label: label.to_string(),
-                x: idx.iter().map(|i| t[*i]).collect(),
-                y: idx
-                    .iter()
-                    .map(|i| (l[0][*i] + l[1][*i] + l[2][*i]) / 3.0)
-                    .collect(),
+                x,
+                y,
             });
         }
         pngs.push(render(
             &Figure {
                 title: format!(
-                    "Fig. 8 — Test 1: average slip ratio (33), {}–{} s",
+                    "Fig. 8 — Test 1: average slip ratio (33), {}–{} s, v ≥ 1 m/s",
                     window_s[0], window_s[1]
                 ),
                 columns: 1,

@@ -284,7 +284,7 @@ fn metrics(
     let (mut slip_index_mean, mut slip_index_max, mut front_slip_max, mut rear_slip_max) =
         (None, None, None, None);
     if let Some(w) = window {
-        let index = slip_index_in_window(series, path, w)?;
+        let (_, index) = slip_index_in_window(series, path, w)?;
         let t = series.col("t_s", path)?;
         let in_window = |i: &usize| t[*i] >= w[0] && t[*i] <= w[1];
         let max_of = |col: &[f64]| {
@@ -343,17 +343,28 @@ fn window_samples(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<usi
         .collect())
 }
 
-/// The slip index (33) of a run at the samples of [`window_samples`].
-fn slip_index_in_window(s: &Series, path: &Path, window: [f64; 2]) -> Result<Vec<f64>, AppError> {
-    let l = [
-        s.col("lambda1", path)?,
-        s.col("lambda2", path)?,
-        s.col("lambda3", path)?,
-    ];
+/// The slip index (33), the mean slip ratio of the wheels, of a run at the samples of
+/// [`window_samples`]: (times, index). The report's metrics and Fig. 8 both use it.
+pub fn slip_index_in_window(
+    s: &Series,
+    path: &Path,
+    window: [f64; 2],
+) -> Result<(Vec<f64>, Vec<f64>), AppError> {
+    let t = s.col("t_s", path)?;
+    let lambdas: Vec<&[f64]> = (1..)
+        .map_while(|i| s.col(&format!("lambda{i}"), path).ok())
+        .collect();
+    if lambdas.is_empty() {
+        return Err(AppError::Format {
+            path: path.to_path_buf(),
+            message: "no column `lambda1`".into(),
+        });
+    }
+    let n = lambdas.len() as f64;
     Ok(window_samples(s, path, window)?
         .into_iter()
-        .map(|i| (l[0][i] + l[1][i] + l[2][i]) / 3.0)
-        .collect())
+        .map(|i| (t[i], lambdas.iter().map(|l| l[i]).sum::<f64>() / n))
+        .unzip())
 }
 
 fn test1_claims(
@@ -400,6 +411,7 @@ fn test1_claims(
             .get(k)
             .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
         slip_index_in_window(s, &run_dir(out, "test1", k).join("timeseries.csv"), window)
+            .map(|(_, index)| index)
     };
     let (s1, s2, s3, s4) = (series("m1")?, series("m2")?, series("m3")?, series("m4")?);
     let n = s1.len().min(s2.len()).min(s3.len()).min(s4.len());

@@ -43,11 +43,7 @@ pub fn run_one(
     let sim = Simulation::new(&scenario)?;
     std::fs::create_dir_all(&spec.out).map_err(AppError::io(&spec.out))?;
     let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;
-    let log = TimeSeriesWriter::create(
-        &spec.out.join("timeseries.csv"),
-        sim.model.wheels.len(),
-        every,
-    )?;
+    let log = TimeSeriesWriter::create(&spec.out.join("timeseries.csv"), &sim, every)?;
     bar.set_length(sim.steps_total());
     bar.set_style(bar_style());
     bar.set_message(spec.label.clone());

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use evsim_sim::controller::Controller;
+use evsim_control::Controller;
 use evsim_sim::{Scenario, Simulation};
 
 fn repo() -> PathBuf {
@@ -53,11 +53,11 @@ fn every_method_and_strategy_follows_the_reference() {
     ] {
         let sim = run_for(&scenario(name), &file, 8.0);
         assert!(
-            (sim.vx_mps - 10.0).abs() < 0.5,
+            (sim.state().vx_mps - 10.0).abs() < 0.5,
             "{name}: v = {}",
-            sim.vx_mps
+            sim.state().vx_mps
         );
-        let k: Vec<f64> = sim.wheels.iter().map(|w| w.command.k).collect();
+        let k: Vec<f64> = sim.state().wheels.iter().map(|w| w.command.k).collect();
         let sum: f64 = k.iter().sum();
         // S1's printed ratios sum to 0.95 and are used as printed.
         let expected = if name.contains("s1") { 0.95 } else { 1.0 };
@@ -65,7 +65,12 @@ fn every_method_and_strategy_follows_the_reference() {
         if name.contains("s4") {
             assert_eq!(k, vec![0.05, 0.05, 0.90]);
         }
-        let iod: Vec<f64> = sim.wheels.iter().map(|w| w.command.i_od_a).collect();
+        let iod: Vec<f64> = sim
+            .state()
+            .wheels
+            .iter()
+            .map(|w| w.command.i_od_a)
+            .collect();
         let flux_zero = ["m1", "m3", "s1a", "s2a", "s4a"]
             .iter()
             .any(|n| name.contains(&format!("\"{n}\"")));
@@ -88,7 +93,11 @@ fn custom_rules_and_bad_combinations() {
         3.0,
     );
     assert_eq!(
-        sim.wheels.iter().map(|w| w.command.k).collect::<Vec<_>>(),
+        sim.state()
+            .wheels
+            .iter()
+            .map(|w| w.command.k)
+            .collect::<Vec<_>>(),
         vec![0.2, 0.2, 0.6]
     );
     for bad in [
@@ -123,10 +132,14 @@ fn two_motor_vehicle_runs_the_double_layer_ems() {
     std::fs::write(dir.join("fwd.toml"), params).unwrap_or_else(|e| panic!("{e}"));
     let text = scenario("method = \"m4\"").replace("../models/three_wheel_ev.urdf", "fwd.urdf");
     let sim = run_for(&text, &dir.join("s.toml"), 8.0);
-    assert!((sim.vx_mps - 10.0).abs() < 0.5, "v = {}", sim.vx_mps);
-    let k: Vec<f64> = sim.wheels.iter().map(|w| w.command.k).collect();
+    assert!(
+        (sim.state().vx_mps - 10.0).abs() < 0.5,
+        "v = {}",
+        sim.state().vx_mps
+    );
+    let k: Vec<f64> = sim.state().wheels.iter().map(|w| w.command.k).collect();
     assert!((k[0] + k[1] - 1.0).abs() < 1e-9 && k[2] == 0.0, "{k:?}");
-    assert_eq!(sim.wheels[2].motor.torque_nm, 0.0);
+    assert_eq!(sim.state().wheels[2].motor.torque_nm, 0.0);
 }
 
 #[test]
@@ -146,7 +159,7 @@ fn estimated_loads_and_driving_stiffness_track_the_simulator() {
     };
     let est = ems.wheel_inputs();
     for (i, w) in est.iter().enumerate() {
-        let z = sim.wheels[i].contact.fz_n;
+        let z = sim.state().wheels[i].contact.fz_n;
         assert!(
             (w.z_n / z - 1.0).abs() < 0.05,
             "wheel {}: Z estimate {} vs {z}",
@@ -176,14 +189,15 @@ fn every_method_stays_parked_at_rest_and_starts_in_motion_without_a_jolt() {
         );
         let sim = run_for(&text, &file, 20.0);
         let spin = sim
+            .state()
             .wheels
             .iter()
             .map(|w| w.state.omega_w_radps.abs())
             .fold(0.0, f64::max);
         assert!(
-            spin < 0.05 && sim.vx_mps.abs() < 0.05,
+            spin < 0.05 && sim.state().vx_mps.abs() < 0.05,
             "{m}: wheel {spin} rad/s, body {} m/s",
-            sim.vx_mps
+            sim.state().vx_mps
         );
         // Started at 10 m/s with the reference at 10 m/s: the first torques are those of cruising
         // (a DOB that saw the speed jump from 0 would command about −2e4 N m).
@@ -202,9 +216,10 @@ fn every_method_stays_parked_at_rest_and_starts_in_motion_without_a_jolt() {
         while !sim.finished() {
             sim.step();
             let wheel_torque: f64 = sim
+                .state()
                 .wheels
                 .iter()
-                .zip(&sim.model.wheels)
+                .zip(&sim.model().wheels)
                 .map(|(w, m)| w.motor.torque_nm * m.gear_ratio)
                 .sum();
             worst = worst.max(wheel_torque.abs());
@@ -213,6 +228,10 @@ fn every_method_stays_parked_at_rest_and_starts_in_motion_without_a_jolt() {
             worst < 200.0,
             "{m}: wheel torque up to {worst} N m when starting in motion"
         );
-        assert!((sim.vx_mps - 10.0).abs() < 0.1, "{m}: v = {}", sim.vx_mps);
+        assert!(
+            (sim.state().vx_mps - 10.0).abs() < 0.1,
+            "{m}: v = {}",
+            sim.state().vx_mps
+        );
     }
 }

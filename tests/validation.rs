@@ -36,7 +36,7 @@ fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulati
     let mut model =
         VehicleModel::load(&s.urdf, s.params.as_deref()).unwrap_or_else(|e| panic!("{e}"));
     edit(&mut model);
-    Simulation::with_model(&s, model).unwrap_or_else(|e| panic!("{e}"))
+    Simulation::with_model(&s, std::sync::Arc::new(model)).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// (a1)/(a2): front (each) and rear loads at longitudinal acceleration `a`.
@@ -116,11 +116,11 @@ fn steady_acceleration_load_transfer_matches_a1_a2_within_3_percent() {
     let (mut z, mut a, mut n) = ([0.0; 3], 0.0, 0.0);
     while !sim.finished() {
         sim.step();
-        if sim.t_s > 4.0 {
-            for (zi, w) in z.iter_mut().zip(&sim.wheels) {
+        if sim.state().t_s > 4.0 {
+            for (zi, w) in z.iter_mut().zip(&sim.state().wheels) {
                 *zi += w.contact.fz_n;
             }
-            a += sim.ax_mps2;
+            a += sim.state().ax_mps2;
             n += 1.0;
         }
     }
@@ -171,18 +171,18 @@ fn coast_down_on_aerodynamic_drag_matches_closed_form_within_1_percent() {
     let mut checked = 0;
     while !sim.finished() {
         sim.step();
-        if sim.steps.is_multiple_of(5000) {
-            let expected = v0 / (1.0 + c * v0 * sim.t_s / m_eff);
-            let rel = sim.vx_mps / expected - 1.0;
+        if sim.state().steps.is_multiple_of(5000) {
+            let expected = v0 / (1.0 + c * v0 * sim.state().t_s / m_eff);
+            let rel = sim.state().vx_mps / expected - 1.0;
             assert!(
                 rel.abs() < 0.01,
                 "t = {} s: v = {} vs {expected}",
-                sim.t_s,
-                sim.vx_mps
+                sim.state().t_s,
+                sim.state().vx_mps
             );
             // Without the rotating inertia the closed form would be off by more than the tolerance.
-            let without = v0 / (1.0 + c * v0 * sim.t_s / M);
-            assert!(sim.t_s < 10.0 || (sim.vx_mps / without - 1.0).abs() > 0.02);
+            let without = v0 / (1.0 + c * v0 * sim.state().t_s / M);
+            assert!(sim.state().t_s < 10.0 || (sim.state().vx_mps / without - 1.0).abs() > 0.02);
             checked += 1;
         }
     }
@@ -211,7 +211,11 @@ fn no_creep_at_rest() {
         "moved {} m",
         sim.distance_m()
     );
-    assert!(sim.vx_mps.abs() < 1e-5, "v = {}", sim.vx_mps);
+    assert!(
+        sim.state().vx_mps.abs() < 1e-5,
+        "v = {}",
+        sim.state().vx_mps
+    );
 }
 
 /// Acceleration onto a low-friction patch (the wheels slip), cruise and braking to rest.
@@ -244,39 +248,41 @@ fn storage_function_never_grows_faster_than_the_motor_power() {
     let mut sim = simulation(SLIP_RUN);
     sim.step();
     let mechanical = |sim: &Simulation| {
-        let contacts: Vec<_> = sim.wheels.iter().map(|w| w.contact).collect();
-        sim.world.mechanical_energy_j(&sim.model)
-            + sim.world.tyre_spring_energy_j(&sim.model, &contacts)
+        let contacts: Vec<_> = sim.state().wheels.iter().map(|w| w.contact).collect();
+        sim.world().mechanical_energy_j(sim.model())
+            + sim.world().tyre_spring_energy_j(sim.model(), &contacts)
     };
     let patch = |sim: &Simulation, states: &[evsim_tyre::TransientSlip]| -> f64 {
         states
             .iter()
-            .zip(&sim.wheels)
-            .zip(&sim.model.wheels)
+            .zip(&sim.state().wheels)
+            .zip(&sim.model().wheels)
             .map(|((u, w), m)| u.stored_energy_j(&m.tyre, w.contact.mu, w.contact.fz_n))
             .sum()
     };
     let (mut work, mut growth, mut worst_excess, mut worst_power, mut max_slip) =
         (0.0_f64, 0.0_f64, f64::NEG_INFINITY, 0.0_f64, 0.0_f64);
     while !sim.finished() {
-        let omega_before: Vec<f64> = sim.wheels.iter().map(|w| w.omega_m_radps).collect();
-        let u_before = sim.world.tyre_states().to_vec();
+        let omega_before: Vec<f64> = sim.state().wheels.iter().map(|w| w.omega_m_radps).collect();
+        let u_before = sim.world().tyre_states().to_vec();
         let m_before = mechanical(&sim);
         sim.step();
         let dw: f64 = sim
+            .state()
             .wheels
             .iter()
             .zip(&omega_before)
             .map(|(w, before)| w.motor.torque_nm * 0.5 * (before + w.omega_m_radps) * 0.001)
             .sum();
-        let ds = mechanical(&sim) - m_before + patch(&sim, sim.world.tyre_states())
+        let ds = mechanical(&sim) - m_before + patch(&sim, sim.world().tyre_states())
             - patch(&sim, &u_before);
         worst_excess = worst_excess.max(ds - dw);
         worst_power = worst_power.max(dw.abs());
         work += dw;
         growth += ds;
         max_slip = max_slip.max(
-            sim.wheels
+            sim.state()
+                .wheels
                 .iter()
                 .map(|w| w.contact.forces.slip_ratio.abs())
                 .fold(0.0, f64::max),
@@ -305,33 +311,34 @@ fn energy_bookkeeping() {
     // the terminal power U_d I_d + U_q I_q of the voltage equations, and the battery's charge
     // and I²R loss are integrated from its current.
     let mut sim = simulation(SLIP_RUN);
-    let model = sim.model.clone();
+    let model = sim.model().clone();
     let (mut e_terminal, mut loss, mut charge_c) = (0.0, 0.0, 0.0);
     while !sim.finished() {
         sim.step();
         let terminal: f64 = sim
+            .state()
             .wheels
             .iter()
             .map(|w| w.motor.u_d_v * w.motor.i_d_a + w.motor.u_q_v * w.motor.i_q_a)
             .sum();
         e_terminal += terminal * 0.001;
-        let i = sim.battery.current_a;
+        let i = sim.state().battery.current_a;
         loss += i * i * model.battery.internal_resistance_ohm * 0.001;
         charge_c += i * 0.001;
     }
-    let e_in = sim.energy_in_j;
+    let e_in = sim.state().energy_in_j;
     assert!(
         (e_in - e_terminal).abs() <= 1e-9 * e_terminal.abs(),
         "{e_in} vs {e_terminal}"
     );
     // The battery delivers the motor input plus its own I²R loss.
-    let batt = sim.battery.energy_delivered_j;
+    let batt = sim.state().battery.energy_delivered_j;
     assert!(
         (batt - (e_in + loss)).abs() <= 1e-3 * batt.abs(),
         "{batt} vs {e_in} + {loss}"
     );
     // SOC fell by the charge drawn: ΔSOC = ∫I dt / (3600 C).
-    let drop = model.battery.initial_soc - sim.battery.soc;
+    let drop = model.battery.initial_soc - sim.state().battery.soc;
     let expected = charge_c / (3600.0 * model.battery.capacity_ah);
     assert!((drop - expected).abs() <= 1e-9, "{drop} vs {expected}");
     assert!(drop > 0.0);
@@ -358,7 +365,7 @@ fn merged_fixed_and_steering_links_keep_the_physics() {
             solver_iterations = 4
             "#
         ));
-        let at_start = sim.world.joint_error();
+        let at_start = sim.world().joint_error();
         assert!(
             at_start.0 < 1e-12 && at_start.1 < 1e-9,
             "{steering}: {at_start:?}"
@@ -367,18 +374,18 @@ fn merged_fixed_and_steering_links_keep_the_physics() {
             sim.step();
         }
         assert!(
-            sim.stats.joint_error_max_m < 1e-4,
+            sim.state().stats.joint_error_max_m < 1e-4,
             "{steering}: {:?}",
-            sim.stats
+            sim.state().stats
         );
         sim
     };
     let (rigid, servo) = (run("rigid"), run("servo"));
-    let (er, es) = (rigid.energy_in_j, servo.energy_in_j);
+    let (er, es) = (rigid.state().energy_in_j, servo.state().energy_in_j);
     assert!((er / es - 1.0).abs() < 1e-5, "energy {er} vs {es}");
     assert!((rigid.distance_m() - servo.distance_m()).abs() < 1e-3);
 
-    let model = &rigid.model;
+    let model = &rigid.model();
     let settled = settled_wheel_loads_n(model, 0.001, 3.0, 0.807);
     for (z, statics) in settled.iter().zip(model.static_wheel_loads_n()) {
         assert!((z / statics - 1.0).abs() < 0.005, "{settled:?}");
@@ -416,9 +423,9 @@ fn ece_run(physics: &str) -> Simulation {
 fn joint_formulations_and_solver_settings_agree() {
     let mb = ece_run("joints = \"multibody\"");
     assert!(
-        mb.stats.joint_error_max_m < 1e-12 && mb.stats.joint_error_max_rad < 1e-12,
+        mb.state().stats.joint_error_max_m < 1e-12 && mb.state().stats.joint_error_max_rad < 1e-12,
         "{:?}",
-        mb.stats
+        mb.state().stats
     );
     let reference = ece_run("");
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
@@ -428,21 +435,21 @@ fn joint_formulations_and_solver_settings_agree() {
     ] {
         let other = ece_run(physics);
         assert!(
-            other.stats.joint_error_max_m < 1e-4,
+            other.state().stats.joint_error_max_m < 1e-4,
             "{physics}: {:?}",
-            other.stats
+            other.state().stats
         );
-        let (e, e0) = (other.energy_in_j, reference.energy_in_j);
+        let (e, e0) = (other.state().energy_in_j, reference.state().energy_in_j);
         assert!(rel(e, e0) < 1e-6, "{physics}: energy {e} vs {e0}");
         let (d, d0) = (other.distance_m(), reference.distance_m());
         assert!((d - d0).abs() < 1e-3, "{physics}: distance {d} vs {d0}");
     }
     assert!(
-        reference.stats.joint_error_max_m < 1e-4,
+        reference.state().stats.joint_error_max_m < 1e-4,
         "{:?}",
-        reference.stats
+        reference.state().stats
     );
-    let (e, em) = (reference.energy_in_j, mb.energy_in_j);
+    let (e, em) = (reference.state().energy_in_j, mb.state().energy_in_j);
     assert!(rel(e, em) < 5e-4, "energy {e} vs multibody {em}");
     let (d, dm) = (reference.distance_m(), mb.distance_m());
     assert!((d - dm).abs() < 2e-3, "distance {d} vs multibody {dm}");
@@ -465,10 +472,10 @@ fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
     );
     while !sim.finished() {
         sim.step();
-        assert!(sim.vx_mps.is_finite());
+        assert!(sim.state().vx_mps.is_finite());
     }
-    let s = sim.stats;
-    let rms = (s.speed_error_sq_integral / sim.t_s).sqrt();
+    let s = sim.state().stats;
+    let rms = (s.speed_error_sq_integral / sim.state().t_s).sqrt();
     assert!(rms < 0.3, "rms speed error {rms}");
     assert!(s.slip_abs_max < 0.1, "max slip {}", s.slip_abs_max);
     assert!(
@@ -483,5 +490,9 @@ fn nedc_is_stable_through_every_stop_and_joints_do_not_drift() {
         "{s:?}"
     );
     // At the end of the cycle the vehicle is at rest.
-    assert!(sim.vx_mps.abs() < 0.05, "final speed {}", sim.vx_mps);
+    assert!(
+        sim.state().vx_mps.abs() < 0.05,
+        "final speed {}",
+        sim.state().vx_mps
+    );
 }

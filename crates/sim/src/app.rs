@@ -64,8 +64,8 @@ pub fn run_headless(
         if run.error.is_some() || run.sim.finished() {
             break;
         }
-        if run.sim.steps.is_multiple_of(every) {
-            progress(run.sim.steps);
+        if run.sim.state().steps.is_multiple_of(every) {
+            progress(run.sim.state().steps);
         }
     }
     let run = app
@@ -78,6 +78,6 @@ pub fn run_headless(
     if let Some(log) = run.log {
         log.finish()?;
     }
-    progress(run.sim.steps);
+    progress(run.sim.state().steps);
     Ok(run.sim)
 }

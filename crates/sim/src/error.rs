@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use evsim_vehicle::VehicleError;
+use evsim_vehicle::{FieldError, VehicleError};
 
 /// Everything that can go wrong while setting up or running a simulation.
 #[derive(Debug, thiserror::Error)]
@@ -68,6 +68,16 @@ pub enum SimError {
 }
 
 impl SimError {
+    /// A [`FieldError`] found in `file`.
+    pub fn field(file: impl Into<PathBuf>, e: FieldError) -> Self {
+        Self::Invalid {
+            file: file.into(),
+            field: e.field,
+            value: e.value,
+            reason: e.reason,
+        }
+    }
+
     /// An [`SimError::Invalid`] for `file`.
     pub fn invalid(
         file: impl Into<PathBuf>,

@@ -2,8 +2,6 @@
 //! files, controllers, the per-step loop, output files and the headless bevy runner.
 
 pub mod app;
-pub mod controller;
-pub mod ems;
 pub mod error;
 pub mod output;
 pub mod scenario;

@@ -10,48 +10,236 @@ use serde::Serialize;
 use crate::error::SimError;
 use crate::sim::Simulation;
 
-/// Per-wheel columns, `{i}` replaced by the paper's wheel number.
-const WHEEL_COLUMNS: [&str; 14] = [
-    "mu{i}",
-    "omega_w{i}_radps",
-    "omega_m{i}_radps",
-    "lambda{i}",
-    "fz{i}_n",
-    "fx{i}_n",
-    "torque_m{i}_nm",
-    "k{i}",
-    "iod{i}_a",
-    "id{i}_a",
-    "iq{i}_a",
-    "p_in{i}_w",
-    "p_cu{i}_w",
-    "p_fe{i}_w",
+/// One vehicle-level column of `timeseries.csv`: its name, its unit and how to read it.
+pub struct Column {
+    /// Header name.
+    pub name: &'static str,
+    /// Unit (`-` for none).
+    pub unit: &'static str,
+    /// Its value now.
+    pub value: fn(&Simulation) -> f64,
+}
+
+/// One per-wheel column: `{i}` in the name is the paper's wheel number.
+pub struct WheelColumn {
+    /// Header name with `{i}`.
+    pub name: &'static str,
+    /// Unit (`-` for none).
+    pub unit: &'static str,
+    /// Whether wheel `i` has this column (e.g. only steered wheels have a steer angle).
+    pub applies: fn(&Simulation, usize) -> bool,
+    /// Its value for wheel `i` now.
+    pub value: fn(&Simulation, usize) -> f64,
+}
+
+fn every_wheel(_: &Simulation, _: usize) -> bool {
+    true
+}
+
+fn steered(sim: &Simulation, i: usize) -> bool {
+    sim.world().is_steerable(i)
+}
+
+/// The vehicle-level columns, in file order.
+pub const COLUMNS: &[Column] = &[
+    Column {
+        name: "t_s",
+        unit: "s",
+        value: |s| s.state().t_s,
+    },
+    Column {
+        name: "v_ref_mps",
+        unit: "m/s",
+        value: |s| s.v_ref_mps(),
+    },
+    Column {
+        name: "vx_mps",
+        unit: "m/s",
+        value: |s| s.state().vx_mps,
+    },
+    Column {
+        name: "ax_mps2",
+        unit: "m/s²",
+        value: |s| s.state().ax_mps2,
+    },
+    Column {
+        name: "x_m",
+        unit: "m",
+        value: |s| s.distance_m(),
+    },
+    Column {
+        name: "e_wh",
+        unit: "Wh",
+        value: |s| s.state().energy_in_j / 3600.0,
+    },
+    Column {
+        name: "e_batt_wh",
+        unit: "Wh",
+        value: |s| s.state().battery.energy_delivered_j / 3600.0,
+    },
+    Column {
+        name: "soc",
+        unit: "-",
+        value: |s| s.state().battery.soc,
+    },
+    Column {
+        name: "pitch_rad",
+        unit: "rad",
+        value: |s| s.world().pitch_rad(),
+    },
+    Column {
+        name: "y_m",
+        unit: "m",
+        value: |s| s.state().chassis.cog_ws[1],
+    },
+    Column {
+        name: "yaw_rad",
+        unit: "rad",
+        value: |s| s.state().chassis.yaw_rad,
+    },
+    Column {
+        name: "yaw_rate_radps",
+        unit: "rad/s",
+        value: |s| s.state().chassis.yaw_rate_radps,
+    },
+    Column {
+        name: "vy_mps",
+        unit: "m/s",
+        value: |s| s.state().chassis.vy_mps,
+    },
+    Column {
+        name: "beta_rad",
+        unit: "rad",
+        value: |s| side_slip_rad(s),
+    },
+    Column {
+        name: "ay_mps2",
+        unit: "m/s²",
+        value: |s| s.state().ay_mps2,
+    },
+    Column {
+        name: "roll_rad",
+        unit: "rad",
+        value: |s| s.state().chassis.roll_rad,
+    },
+    Column {
+        name: "s_m",
+        unit: "m",
+        value: |s| s.state().path.s_m,
+    },
+    Column {
+        name: "lateral_error_m",
+        unit: "m",
+        value: |s| s.state().path.lateral_error_m,
+    },
+    Column {
+        name: "heading_error_rad",
+        unit: "rad",
+        value: |s| s.state().path.heading_error_rad,
+    },
+    Column {
+        name: "steer_cmd_rad",
+        unit: "rad",
+        value: |s| s.state().steer_command_rad,
+    },
 ];
 
-/// Vehicle-level columns.
-const VEHICLE_COLUMNS: [&str; 9] = [
-    "t_s",
-    "v_ref_mps",
-    "vx_mps",
-    "ax_mps2",
-    "x_m",
-    "e_wh",
-    "e_batt_wh",
-    "soc",
-    "pitch_rad",
+/// The per-wheel columns, in file order (all of wheel 1's, then wheel 2's, ...).
+pub const WHEEL_COLUMNS: &[WheelColumn] = &[
+    wheel("mu{i}", "-", |s, i| s.state().wheels[i].contact.mu),
+    wheel("omega_w{i}_radps", "rad/s", |s, i| {
+        s.state().wheels[i].state.omega_w_radps
+    }),
+    wheel("omega_m{i}_radps", "rad/s", |s, i| {
+        s.state().wheels[i].omega_m_radps
+    }),
+    wheel("lambda{i}", "-", |s, i| {
+        s.state().wheels[i].contact.forces.slip_ratio
+    }),
+    wheel("fz{i}_n", "N", |s, i| s.state().wheels[i].contact.fz_n),
+    wheel("fx{i}_n", "N", |s, i| {
+        s.state().wheels[i].contact.forces.fx_n
+    }),
+    wheel("torque_m{i}_nm", "N m", |s, i| {
+        s.state().wheels[i].motor.torque_nm
+    }),
+    wheel("k{i}", "-", |s, i| s.state().wheels[i].command.k),
+    wheel("iod{i}_a", "A", |s, i| s.state().wheels[i].motor.i_od_a),
+    wheel("id{i}_a", "A", |s, i| s.state().wheels[i].motor.i_d_a),
+    wheel("iq{i}_a", "A", |s, i| s.state().wheels[i].motor.i_q_a),
+    wheel("p_in{i}_w", "W", |s, i| s.state().wheels[i].motor.p_in_w),
+    wheel("p_cu{i}_w", "W", |s, i| s.state().wheels[i].motor.p_cu_w),
+    wheel("p_fe{i}_w", "W", |s, i| s.state().wheels[i].motor.p_fe_w),
+    wheel("fy{i}_n", "N", |s, i| {
+        s.state().wheels[i].contact.forces.fy_n
+    }),
+    wheel("alpha{i}_rad", "rad", |s, i| {
+        s.state().wheels[i].contact.forces.slip_angle_rad
+    }),
+    wheel("lift{i}", "-", |s, i| {
+        f64::from(u8::from(s.state().wheels[i].lifted()))
+    }),
+    WheelColumn {
+        name: "steer{i}_rad",
+        unit: "rad",
+        applies: steered,
+        value: |s, i| s.state().wheels[i].steer_rad,
+    },
 ];
 
-/// The column names for a vehicle with `wheels` wheels.
-pub fn columns(wheels: usize) -> Vec<String> {
-    let mut out: Vec<String> = VEHICLE_COLUMNS.iter().map(|c| c.to_string()).collect();
-    for i in 1..=wheels {
-        out.extend(
-            WHEEL_COLUMNS
-                .iter()
-                .map(|c| c.replace("{i}", &i.to_string())),
-        );
+const fn wheel(
+    name: &'static str,
+    unit: &'static str,
+    value: fn(&Simulation, usize) -> f64,
+) -> WheelColumn {
+    WheelColumn {
+        name,
+        unit,
+        applies: every_wheel,
+        value,
+    }
+}
+
+/// Side-slip angle β = atan2(v_y, v_x) of the COG, rad (0 below
+/// [`crate::sim::BETA_MIN_SPEED_MPS`], where it is undefined).
+pub fn side_slip_rad(sim: &Simulation) -> f64 {
+    let c = &sim.state().chassis;
+    if c.vx_mps.hypot(c.vy_mps) < crate::sim::BETA_MIN_SPEED_MPS {
+        0.0
+    } else {
+        c.vy_mps.atan2(c.vx_mps)
+    }
+}
+
+/// The columns of a simulation: (name, vehicle column or (wheel column, wheel index)).
+fn layout(sim: &Simulation) -> Vec<(String, ColumnRef)> {
+    let mut out: Vec<(String, ColumnRef)> = COLUMNS
+        .iter()
+        .enumerate()
+        .map(|(k, c)| (c.name.to_string(), ColumnRef::Vehicle(k)))
+        .collect();
+    for (i, w) in sim.model().wheels.iter().enumerate() {
+        for (k, c) in WHEEL_COLUMNS.iter().enumerate() {
+            if (c.applies)(sim, i) {
+                out.push((
+                    c.name.replace("{i}", &w.number.to_string()),
+                    ColumnRef::Wheel(k, i),
+                ));
+            }
+        }
     }
     out
+}
+
+#[derive(Debug, Clone, Copy)]
+enum ColumnRef {
+    Vehicle(usize),
+    Wheel(usize, usize),
+}
+
+/// The column names of a simulation's time series.
+pub fn columns(sim: &Simulation) -> Vec<String> {
+    layout(sim).into_iter().map(|(n, _)| n).collect()
 }
 
 /// Writes `timeseries.csv` rows at a fixed interval of steps.
@@ -59,19 +247,19 @@ pub struct TimeSeriesWriter {
     path: PathBuf,
     writer: csv::Writer<BufWriter<File>>,
     every_steps: u64,
-    row: Vec<f64>,
+    layout: Vec<ColumnRef>,
     field: String,
 }
 
 impl TimeSeriesWriter {
-    /// Creates the file and writes the header.
-    pub fn create(path: &Path, wheels: usize, every_steps: u64) -> Result<Self, SimError> {
+    /// Creates the file and writes the header of `sim`'s columns.
+    pub fn create(path: &Path, sim: &Simulation, every_steps: u64) -> Result<Self, SimError> {
         let file = File::create(path).map_err(|source| SimError::Io {
             file: path.to_path_buf(),
             source,
         })?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
-        let header = columns(wheels);
+        let (header, layout): (Vec<String>, Vec<ColumnRef>) = layout(sim).into_iter().unzip();
         writer
             .write_record(&header)
             .map_err(|source| SimError::Csv {
@@ -82,22 +270,25 @@ impl TimeSeriesWriter {
             path: path.to_path_buf(),
             writer,
             every_steps: every_steps.max(1),
-            row: Vec::with_capacity(header.len()),
+            layout,
             field: String::with_capacity(32),
         })
     }
 
     /// Writes a row if the simulation is at a logging instant (and always at step 0).
     pub fn maybe_write(&mut self, sim: &Simulation) -> Result<(), SimError> {
-        if !sim.steps.is_multiple_of(self.every_steps) {
+        if !sim.state().steps.is_multiple_of(self.every_steps) {
             return Ok(());
         }
-        sample_row(sim, &mut self.row);
         let csv_err = |source| SimError::Csv {
             file: self.path.clone(),
             source,
         };
-        for v in &self.row {
+        for c in &self.layout {
+            let v = match *c {
+                ColumnRef::Vehicle(k) => (COLUMNS[k].value)(sim),
+                ColumnRef::Wheel(k, i) => (WHEEL_COLUMNS[k].value)(sim, i),
+            };
             self.field.clear();
             // Shortest representation that reads back to the same f64.
             let _ = write!(self.field, "{v}");
@@ -117,37 +308,22 @@ impl TimeSeriesWriter {
     }
 }
 
-/// Fills `row` with the current values in [`columns`] order.
-pub fn sample_row(sim: &Simulation, row: &mut Vec<f64>) {
-    row.clear();
-    row.extend([
-        sim.t_s,
-        sim.v_ref_mps(),
-        sim.vx_mps,
-        sim.ax_mps2,
-        sim.distance_m(),
-        sim.energy_in_j / 3600.0,
-        sim.battery.energy_delivered_j / 3600.0,
-        sim.battery.soc,
-        sim.world.pitch_rad(),
-    ]);
-    for w in &sim.wheels {
-        row.extend([
-            w.contact.mu,
-            w.state.omega_w_radps,
-            w.omega_m_radps,
-            w.contact.forces.slip_ratio,
-            w.contact.fz_n,
-            w.contact.forces.fx_n,
-            w.motor.torque_nm,
-            w.command.k,
-            w.motor.i_od_a,
-            w.motor.i_d_a,
-            w.motor.i_q_a,
-            w.motor.p_in_w,
-            w.motor.p_cu_w,
-            w.motor.p_fe_w,
-        ]);
+/// An event in `summary.json`.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct EventRecord {
+    /// When it first happened, s.
+    pub t_s: f64,
+    /// The wheel (paper number), if the event is a wheel's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheel: Option<usize>,
+}
+
+impl From<crate::sim::Event> for EventRecord {
+    fn from(e: crate::sim::Event) -> Self {
+        Self {
+            t_s: e.t_s,
+            wheel: e.wheel,
+        }
     }
 }
 
@@ -180,6 +356,17 @@ pub struct Summary {
     pub max_joint_error_rad: f64,
     /// Whether the battery ever hit its power limit.
     pub battery_power_limited: bool,
+    /// Distance travelled along the path (arc length of the COG's projection), m.
+    pub path_distance_m: f64,
+    /// Largest |lateral error| from the path, m.
+    pub max_lateral_error_m: f64,
+    /// Largest |roll| relative to the road, rad.
+    pub max_roll_rad: f64,
+    /// The first wheel lift (a wheel unloaded for at least 0.05 s), if any.
+    pub wheel_lift: Option<EventRecord>,
+    /// Rollover (roll beyond 45° relative to the road, or one side's wheels off the ground for
+    /// 0.5 s), if any; it ends the run.
+    pub rollover: Option<EventRecord>,
     /// Wall-clock time of the run, s.
     pub wall_time_s: f64,
     /// Simulated time / wall time.
@@ -189,32 +376,38 @@ pub struct Summary {
 impl Summary {
     /// The summary of a simulation that ran for `wall_time_s`.
     pub fn of(sim: &Simulation, name: &str, wall_time_s: f64) -> Self {
-        let s = &sim.stats;
+        let st = sim.state();
+        let s = &st.stats;
         Self {
             scenario: name.to_string(),
-            energy_wh: sim.energy_in_j / 3600.0,
-            battery_energy_wh: sim.battery.energy_delivered_j / 3600.0,
-            final_soc: sim.battery.soc,
+            energy_wh: st.energy_in_j / 3600.0,
+            battery_energy_wh: st.battery.energy_delivered_j / 3600.0,
+            final_soc: st.battery.soc,
             distance_m: sim.distance_m(),
-            duration_s: sim.t_s,
-            steps: sim.steps,
+            duration_s: st.t_s,
+            steps: st.steps,
             mean_abs_slip: if s.slip_count > 0 {
                 s.slip_abs_sum / s.slip_count as f64
             } else {
                 0.0
             },
             max_abs_slip: s.slip_abs_max,
-            rms_speed_error_mps: if sim.t_s > 0.0 {
-                (s.speed_error_sq_integral / sim.t_s).sqrt()
+            rms_speed_error_mps: if st.t_s > 0.0 {
+                (s.speed_error_sq_integral / st.t_s).sqrt()
             } else {
                 0.0
             },
             max_joint_error_m: s.joint_error_max_m,
             max_joint_error_rad: s.joint_error_max_rad,
             battery_power_limited: s.battery_power_limited,
+            path_distance_m: sim.path_travelled_m(),
+            max_lateral_error_m: s.lateral_error_max_m,
+            max_roll_rad: s.roll_max_rad,
+            wheel_lift: st.events.wheel_lift.map(EventRecord::from),
+            rollover: st.events.rollover.map(EventRecord::from),
             wall_time_s,
             real_time_factor: if wall_time_s > 0.0 {
-                sim.t_s / wall_time_s
+                st.t_s / wall_time_s
             } else {
                 f64::INFINITY
             },

@@ -5,9 +5,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::controller::ControllerConfig;
+use evsim_control::ControllerConfig;
+use evsim_control::driver::{DriverConfig, SteerSchedule};
+use evsim_control::steering::SteeringConfig;
+use evsim_road::{PathConfig, Region};
+use evsim_vehicle::FieldError;
+
 use crate::error::SimError;
-use crate::world::PhysicsSettings;
+use crate::world::{PhysicsSettings, Surface};
 
 fn default_period() -> f64 {
     0.001
@@ -55,22 +60,59 @@ pub struct Scenario {
     /// Physics settings.
     #[serde(default)]
     pub physics: PhysicsSettings,
+    /// The reference path (default: a straight line through the start along the start
+    /// heading).
+    #[serde(default)]
+    pub path: Option<PathConfig>,
+    /// Where on the path the vehicle starts (default: the path's start, on it, along it).
+    #[serde(default)]
+    pub start: Option<StartConfig>,
+    /// The road plane: grade and cross slope (default flat).
+    #[serde(default)]
+    pub surface: Surface,
+    /// The driver that steers (default: none, the steering stays at zero).
+    #[serde(default)]
+    pub driver: Option<DriverConfig>,
+    /// The steering system between the driver and the steer joints (ratio, actuator,
+    /// Ackermann; defaults in [`SteeringConfig`]).
+    #[serde(default)]
+    pub steering: SteeringConfig,
 }
 
-/// Either explicit `(t_s, v_mps)` points or a drive cycle.
+/// `[start]`: the COG's start on the path.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartConfig {
+    /// Arc length along the path, m (default 0).
+    #[serde(default)]
+    pub s_m: f64,
+    /// Offset to the left of the path, m (default 0).
+    #[serde(default)]
+    pub lateral_offset_m: f64,
+    /// Heading relative to the path's, rad, positive to the left (default 0).
+    #[serde(default)]
+    pub heading_offset_rad: f64,
+}
+
+/// Explicit `(t_s, v_mps)` points, a drive cycle, or a speed profile along the path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceConfig {
     /// Piecewise-linear points `[[t_s, v_mps], ...]`, strictly increasing in time.
     #[serde(default)]
     pub points: Option<Vec<[f64; 2]>>,
+    /// Piecewise-linear speed over the distance travelled along the path from the start,
+    /// `[[s_m, v_mps], ...]`, strictly increasing in s (needs `duration_s`).
+    #[serde(default)]
+    pub along_path: Option<Vec<[f64; 2]>>,
     /// A built-in cycle name (`nedc`, `wltc_3b`, `udds`, `hwfet`, `us06`, `wmtc_all`) or the path
     /// of a CSV file with header `time_s,speed_mps`.
     #[serde(default)]
     pub cycle: Option<String>,
 }
 
-/// Base friction plus windows in time or in distance along the road; a later window wins.
+/// Base friction plus windows in time, in world x, in arc length along the path, or over a
+/// region of the road surface; a later window wins.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionConfig {
@@ -81,9 +123,12 @@ pub struct FrictionConfig {
     pub windows: Vec<FrictionWindow>,
 }
 
-/// One window: `[start_s, end_s)` in time, or `[start_m, end_m)` in road distance (world x of
-/// the contact point, so the front wheels reach a patch before the rear one).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// One window: where every condition it gives holds, μ is its `mu`. Conditions:
+/// `[start_s, end_s)` in time; `[start_m, end_m)` in world x of the contact point (so the front
+/// wheels reach a patch before the rear one); `[start_path_m, end_path_m)` in arc length of the
+/// contact point along the path; `region`, a half-plane, rectangle or polygon in world (x, y).
+/// At least one condition is needed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionWindow {
     /// Start time, s.
@@ -98,39 +143,70 @@ pub struct FrictionWindow {
     /// End distance, m.
     #[serde(default)]
     pub end_m: Option<f64>,
+    /// Start arc length along the path, m.
+    #[serde(default)]
+    pub start_path_m: Option<f64>,
+    /// End arc length along the path, m.
+    #[serde(default)]
+    pub end_path_m: Option<f64>,
+    /// A region of the road surface, e.g. `{ half_plane = { point_m = [0, 0], normal = [0, -1] } }`
+    /// (the right half: μ-split), `{ rectangle = { min_m = [x, y], max_m = [x, y] } }` or
+    /// `{ polygon = { vertices_m = [[x, y], ...] } }`.
+    #[serde(default)]
+    pub region: Option<Region>,
     /// Friction inside the window.
     pub mu: f64,
 }
 
-/// The compiled friction schedule.
+/// The compiled friction map.
 #[derive(Debug, Clone, PartialEq)]
-pub struct FrictionSchedule {
+pub struct FrictionMap {
     base: f64,
-    windows: Vec<(Span, f64)>,
+    windows: Vec<CompiledWindow>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Span {
-    Time(f64, f64),
-    Distance(f64, f64),
+#[derive(Debug, Clone, PartialEq)]
+struct CompiledWindow {
+    time_s: Option<(f64, f64)>,
+    x_m: Option<(f64, f64)>,
+    path_m: Option<(f64, f64)>,
+    region: Option<Region>,
+    mu: f64,
 }
 
-impl FrictionSchedule {
-    /// μ at time `t_s` for a contact at road distance `x_m`.
-    pub fn mu_at(&self, t_s: f64, x_m: f64) -> f64 {
+/// Where a contact is, for the friction map.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RoadPoint {
+    /// Time, s.
+    pub t_s: f64,
+    /// World x, m.
+    pub x_m: f64,
+    /// World y, m.
+    pub y_m: f64,
+    /// Arc length along the path, m.
+    pub s_m: f64,
+}
+
+impl FrictionMap {
+    /// μ at a road point: the last window that contains it, else the base.
+    pub fn mu_at(&self, p: RoadPoint) -> f64 {
+        let inside =
+            |span: Option<(f64, f64)>, v: f64| span.is_none_or(|(a, b)| (a..b).contains(&v));
         self.windows
             .iter()
             .rev()
-            .find(|(span, _)| match *span {
-                Span::Time(a, b) => (a..b).contains(&t_s),
-                Span::Distance(a, b) => (a..b).contains(&x_m),
+            .find(|w| {
+                inside(w.time_s, p.t_s)
+                    && inside(w.x_m, p.x_m)
+                    && inside(w.path_m, p.s_m)
+                    && w.region.as_ref().is_none_or(|r| r.contains(p.x_m, p.y_m))
             })
-            .map_or(self.base, |(_, mu)| *mu)
+            .map_or(self.base, |w| w.mu)
     }
 }
 
 impl FrictionConfig {
-    fn compile(&self, file: &Path) -> Result<FrictionSchedule, SimError> {
+    fn compile(&self, file: &Path) -> Result<FrictionMap, SimError> {
         let check_mu = |field: &str, mu: f64| {
             if mu.is_finite() && mu >= 0.0 {
                 Ok(())
@@ -148,32 +224,52 @@ impl FrictionConfig {
         for (i, w) in self.windows.iter().enumerate() {
             let at = format!("friction.windows[{}]", i + 1);
             check_mu(&format!("{at}.mu"), w.mu)?;
-            let span = match (w.start_s, w.end_s, w.start_m, w.end_m) {
-                (Some(a), Some(b), None, None) => Span::Time(a, b),
-                (None, None, Some(a), Some(b)) => Span::Distance(a, b),
-                _ => {
-                    return Err(SimError::invalid(
+            let span =
+                |start: Option<f64>, end: Option<f64>, names: (&str, &str)| match (start, end) {
+                    (None, None) => Ok(None),
+                    (Some(a), Some(b)) if a.is_finite() && b.is_finite() && a < b => {
+                        Ok(Some((a, b)))
+                    }
+                    (Some(a), Some(b)) => Err(SimError::invalid(
                         file,
-                        at,
-                        format!("{w:?}"),
-                        "give either start_s and end_s, or start_m and end_m",
-                    ));
-                }
+                        format!("{at}.{}", names.0),
+                        format!("[{a}, {b})"),
+                        format!("needs finite {} < {}", names.0, names.1),
+                    )),
+                    _ => Err(SimError::invalid(
+                        file,
+                        format!("{at}.{}", if start.is_some() { names.1 } else { names.0 }),
+                        "missing",
+                        format!("give both {} and {}", names.0, names.1),
+                    )),
+                };
+            if let Some(region) = &w.region {
+                region
+                    .validate(&format!("{at}.region"))
+                    .map_err(|e| SimError::field(file, e))?;
+            }
+            let compiled = CompiledWindow {
+                time_s: span(w.start_s, w.end_s, ("start_s", "end_s"))?,
+                x_m: span(w.start_m, w.end_m, ("start_m", "end_m"))?,
+                path_m: span(w.start_path_m, w.end_path_m, ("start_path_m", "end_path_m"))?,
+                region: w.region.clone(),
+                mu: w.mu,
             };
-            let (a, b) = match span {
-                Span::Time(a, b) | Span::Distance(a, b) => (a, b),
-            };
-            if !(a.is_finite() && b.is_finite() && a < b) {
+            if compiled.time_s.is_none()
+                && compiled.x_m.is_none()
+                && compiled.path_m.is_none()
+                && compiled.region.is_none()
+            {
                 return Err(SimError::invalid(
                     file,
                     at,
-                    format!("[{a}, {b})"),
-                    "needs start < end",
+                    format!("mu = {}", w.mu),
+                    "give a time span (start_s, end_s), an x span (start_m, end_m), a path span (start_path_m, end_path_m) or a region",
                 ));
             }
-            windows.push((span, w.mu));
+            windows.push(compiled);
         }
-        Ok(FrictionSchedule {
+        Ok(FrictionMap {
             base: self.mu,
             windows,
         })
@@ -189,6 +285,7 @@ pub struct SpeedReference {
 impl SpeedReference {
     /// From points strictly increasing in time; `source` names the origin in errors.
     pub fn new(points: Vec<(f64, f64)>, source: &Path, field: &str) -> Result<Self, SimError> {
+        // The abscissa is time (s) or distance along the path (m).
         if points.is_empty() {
             return Err(SimError::invalid(
                 source,
@@ -211,7 +308,7 @@ impl SpeedReference {
                     source,
                     format!("{field}[{}]", i + 1),
                     format!("({t}, {v})"),
-                    "times must increase strictly",
+                    "the first coordinate (time or distance) must increase strictly",
                 ));
             }
         }
@@ -297,8 +394,47 @@ pub fn parse_cycle(text: &str, file: &Path) -> Result<SpeedReference, SimError> 
     SpeedReference::new(points, file, "rows")
 }
 
+/// The compiled speed reference: over time, or over the distance along the path.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// v_ref(t).
+    Time(SpeedReference),
+    /// v_ref(s − s_start), the speed profile of a driver along the path.
+    AlongPath(SpeedReference),
+}
+
+impl Reference {
+    /// v_ref at time `t_s` with `travelled_m` covered along the path since the start, m/s.
+    pub fn speed_at(&self, t_s: f64, travelled_m: f64) -> f64 {
+        match self {
+            Self::Time(r) => r.speed_at(t_s),
+            Self::AlongPath(r) => r.speed_at(travelled_m),
+        }
+    }
+}
+
 impl ReferenceConfig {
-    fn compile(&self, file: &Path, dir: &Path) -> Result<SpeedReference, SimError> {
+    fn compile(&self, file: &Path, dir: &Path) -> Result<Reference, SimError> {
+        if let Some(points) = &self.along_path {
+            if self.points.is_some() || self.cycle.is_some() {
+                return Err(SimError::invalid(
+                    file,
+                    "reference.along_path",
+                    format!("{points:?}"),
+                    "give exactly one of `points`, `cycle` or `along_path`",
+                ));
+            }
+            return SpeedReference::new(
+                points.iter().map(|p| (p[0], p[1])).collect(),
+                file,
+                "reference.along_path",
+            )
+            .map(Reference::AlongPath);
+        }
+        self.compile_in_time(file, dir).map(Reference::Time)
+    }
+
+    fn compile_in_time(&self, file: &Path, dir: &Path) -> Result<SpeedReference, SimError> {
         match (&self.points, &self.cycle) {
             (Some(points), None) => SpeedReference::new(
                 points.iter().map(|p| (p[0], p[1])).collect(),
@@ -336,10 +472,18 @@ impl ReferenceConfig {
                 file,
                 "reference",
                 "",
-                "give exactly one of `points` or `cycle`",
+                "give exactly one of `points`, `cycle` or `along_path`",
             )),
         }
     }
+}
+
+/// Reads a file a scenario refers to.
+fn read(path: &Path) -> Result<String, SimError> {
+    std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        file: path.to_path_buf(),
+        source,
+    })
 }
 
 /// A scenario with its paths resolved and its schedules compiled.
@@ -356,9 +500,14 @@ pub struct ResolvedScenario {
     /// Resolved parameter path, if given.
     pub params: Option<PathBuf>,
     /// Speed reference.
-    pub reference: SpeedReference,
-    /// Friction schedule.
-    pub friction: FrictionSchedule,
+    pub reference: Reference,
+    /// Friction map.
+    pub friction: FrictionMap,
+    /// The path, if the scenario gives one (else the simulation lays a straight line through
+    /// the start).
+    pub path: Option<evsim_road::Path>,
+    /// The open-loop steering schedule of a `kind = "open_loop"` driver.
+    pub steer_schedule: Option<SteerSchedule>,
     /// Duration, s.
     pub duration_s: f64,
 }
@@ -446,26 +595,70 @@ impl Scenario {
                 "not finite",
             ));
         }
-        if self.physics.solver_iterations == Some(0) {
-            return Err(SimError::invalid(
-                file,
-                "physics.solver_iterations",
-                0,
-                "must be >= 1",
-            ));
+        let field = |e: FieldError| SimError::field(file, e);
+        self.physics.validate().map_err(field)?;
+        self.surface.validate().map_err(field)?;
+        self.steering.validate().map_err(field)?;
+        self.controller.validate().map_err(field)?;
+        if let Some(start) = &self.start {
+            for (name, v) in [
+                ("start.s_m", start.s_m),
+                ("start.lateral_offset_m", start.lateral_offset_m),
+                ("start.heading_offset_rad", start.heading_offset_rad),
+            ] {
+                if !v.is_finite() {
+                    return Err(SimError::invalid(file, name, v, "not finite"));
+                }
+            }
         }
-        if self.physics.substeps == 0 {
-            return Err(SimError::invalid(
-                file,
-                "physics.substeps",
-                0,
-                "must be >= 1",
-            ));
-        }
-        self.controller.validate(file)?;
         let reference = self.reference.compile(file, dir)?;
         let friction = self.friction.compile(file)?;
-        let duration_s = self.duration_s.unwrap_or(reference.end_s());
+        let path = match &self.path {
+            None => None,
+            Some(config) => {
+                let points = match &config.points_file {
+                    None => None,
+                    Some(p) => {
+                        let csv = dir.join(p);
+                        let text = read(&csv)?;
+                        let points =
+                            evsim_road::path::parse_points_csv(&text).map_err(|message| {
+                                SimError::Parse {
+                                    file: csv.clone(),
+                                    message,
+                                }
+                            })?;
+                        Some(points)
+                    }
+                };
+                Some(evsim_road::Path::from_config(config, points.as_deref()).map_err(field)?)
+            }
+        };
+        let steer_schedule = match &self.driver {
+            Some(DriverConfig::OpenLoop { file: csv, .. }) => {
+                let csv = dir.join(csv);
+                let text = read(&csv)?;
+                Some(
+                    SteerSchedule::parse_csv(&text).map_err(|message| SimError::Parse {
+                        file: csv.clone(),
+                        message,
+                    })?,
+                )
+            }
+            _ => None,
+        };
+        let duration_s = match (&reference, self.duration_s) {
+            (_, Some(d)) => d,
+            (Reference::Time(r), None) => r.end_s(),
+            (Reference::AlongPath(_), None) => {
+                return Err(SimError::invalid(
+                    file,
+                    "duration_s",
+                    "missing",
+                    "a speed profile along the path needs a duration",
+                ));
+            }
+        };
         positive("duration_s", duration_s)?;
         let name = self.name.clone().unwrap_or_else(|| {
             file.file_stem()
@@ -478,6 +671,8 @@ impl Scenario {
             params: self.params.as_ref().map(|p| dir.join(p)),
             reference,
             friction,
+            path,
+            steer_schedule,
             duration_s,
             scenario: self,
         })
@@ -505,19 +700,61 @@ mod tests {
             Ok(f) => f,
             Err(e) => panic!("{e}"),
         };
-        assert_eq!(f.mu_at(5.0, 0.0), 0.8);
-        assert_eq!(f.mu_at(10.0, 0.0), 0.25);
-        assert_eq!(f.mu_at(19.999, 0.0), 0.25);
-        assert_eq!(f.mu_at(20.0, 0.0), 0.8);
-        assert_eq!(f.mu_at(5.0, 120.0), 0.1);
+        let at = |t_s: f64, x_m: f64| {
+            f.mu_at(RoadPoint {
+                t_s,
+                x_m,
+                ..RoadPoint::default()
+            })
+        };
+        assert_eq!(at(5.0, 0.0), 0.8);
+        assert_eq!(at(10.0, 0.0), 0.25);
+        assert_eq!(at(19.999, 0.0), 0.25);
+        assert_eq!(at(20.0, 0.0), 0.8);
+        assert_eq!(at(5.0, 120.0), 0.1);
         // Both windows apply: the later one wins.
-        assert_eq!(f.mu_at(15.0, 120.0), 0.1);
-        let bad: FrictionConfig =
-            match toml::from_str("mu = 0.8\n[[windows]]\nstart_s = 1.0\nend_m = 2.0\nmu = 0.1\n") {
+        assert_eq!(at(15.0, 120.0), 0.1);
+        for bad in [
+            "mu = 0.8\n[[windows]]\nstart_s = 1.0\nend_m = 2.0\nmu = 0.1\n",
+            "mu = 0.8\n[[windows]]\nmu = 0.1\n",
+            "mu = 0.8\n[[windows]]\nstart_path_m = 3.0\nend_path_m = 2.0\nmu = 0.1\n",
+        ] {
+            let bad: FrictionConfig = match toml::from_str(bad) {
                 Ok(c) => c,
                 Err(e) => panic!("{e}"),
             };
-        assert!(bad.compile(&file()).is_err());
+            assert!(bad.compile(&file()).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn friction_regions_and_path_windows_combine() {
+        // mu-split: the right half (y < 0) icy, and a patch along the path on top of it, only
+        // during the first 10 s.
+        let cfg: FrictionConfig = match toml::from_str(
+            "mu = 0.9\n[[windows]]\nregion = { half_plane = { point_m = [0.0, 0.0], normal = [0.0, -1.0] } }\nmu = 0.1\n\
+             [[windows]]\nstart_path_m = 50.0\nend_path_m = 60.0\nend_s = 10.0\nstart_s = 0.0\nmu = 0.5\n",
+        ) {
+            Ok(c) => c,
+            Err(e) => panic!("{e}"),
+        };
+        let f = match cfg.compile(&file()) {
+            Ok(f) => f,
+            Err(e) => panic!("{e}"),
+        };
+        let at = |t_s: f64, y_m: f64, s_m: f64| {
+            f.mu_at(RoadPoint {
+                t_s,
+                x_m: 0.0,
+                y_m,
+                s_m,
+            })
+        };
+        assert_eq!(at(0.0, 0.5, 0.0), 0.9);
+        assert_eq!(at(0.0, -0.5, 0.0), 0.1);
+        assert_eq!(at(5.0, -0.5, 55.0), 0.5);
+        assert_eq!(at(5.0, 0.5, 55.0), 0.5);
+        assert_eq!(at(15.0, -0.5, 55.0), 0.1);
     }
 
     #[test]

@@ -1,17 +1,32 @@
-//! One vehicle run: the physics scene, the controller, the motors, the battery and the
-//! bookkeeping, stepped by a plain function once per control period.
+//! One vehicle run: the immutable vehicle model, the physics scene, the controller, the driver
+//! and the run state, stepped by a plain function once per control period.
 
-use evsim_vehicle::VehicleModel;
+use std::sync::Arc;
+
+use evsim_control::driver::{Driver, DriverGeometry, DriverObservation};
+use evsim_control::steering::{SteerCommand, SteeredWheel, SteeringSystem};
+use evsim_control::{Controller, MotorCommand, Observation};
+use evsim_road::Path;
 use evsim_vehicle::battery::{self, BatteryState};
 use evsim_vehicle::motor::{PmsmOperatingPoint, limited_operating_point};
+use evsim_vehicle::{JointKind, VehicleModel};
 
-use crate::controller::{Controller, MotorCommand, Observation};
 use crate::error::SimError;
-use crate::scenario::{FrictionSchedule, ResolvedScenario, SpeedReference};
-use crate::world::{VehicleWorld, WheelContact, WheelState};
+use crate::scenario::{FrictionMap, Reference, ResolvedScenario, RoadPoint};
+use crate::world::{
+    Actuation, ChassisMotion, StartPose, VehicleWorld, WheelContact, WheelState, WorldSetup,
+};
 
 /// Slip statistics only count wheels moving at least this fast, m/s.
 pub const SLIP_STATS_MIN_SPEED_MPS: f64 = 1.0;
+/// A wheel counts as lifted once its load has been zero for this long, s.
+pub const WHEEL_LIFT_MIN_S: f64 = 0.05;
+/// Roll of the chassis relative to the road beyond which the vehicle has rolled over, rad (45°).
+pub const ROLLOVER_ROLL_RAD: f64 = std::f64::consts::FRAC_PI_4;
+/// A vehicle with every wheel of one side lifted for this long has rolled over, s.
+pub const ROLLOVER_SIDE_LIFT_S: f64 = 0.5;
+/// Below this speed the side-slip angle β is reported as 0 (it is undefined at rest), m/s.
+pub const BETA_MIN_SPEED_MPS: f64 = 0.1;
 
 /// Everything measured about one wheel in the last step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -26,6 +41,17 @@ pub struct WheelSample {
     pub motor: PmsmOperatingPoint,
     /// Command of the step.
     pub command: MotorCommand,
+    /// Road-wheel angle measured from the body poses after the step, rad (0 if not steered).
+    pub steer_rad: f64,
+    /// How long the wheel has carried no load, s (0 while loaded).
+    pub unloaded_s: f64,
+}
+
+impl WheelSample {
+    /// Whether the wheel has been off the ground for at least [`WHEEL_LIFT_MIN_S`].
+    pub fn lifted(&self) -> bool {
+        self.unloaded_s >= WHEEL_LIFT_MIN_S
+    }
 }
 
 /// Running statistics for the summary.
@@ -45,37 +71,97 @@ pub struct RunStats {
     pub joint_error_max_rad: f64,
     /// Whether the battery hit its power limit in any step.
     pub battery_power_limited: bool,
+    /// Largest |lateral error| from the path, m.
+    pub lateral_error_max_m: f64,
+    /// Largest |roll| relative to the road, rad.
+    pub roll_max_rad: f64,
 }
 
-/// A simulation in progress.
-pub struct Simulation {
-    /// The vehicle (with any payload).
-    pub model: VehicleModel,
-    /// The scene.
-    pub world: VehicleWorld,
-    controller: Controller,
-    reference: SpeedReference,
-    friction: FrictionSchedule,
-    /// Battery state.
-    pub battery: BatteryState,
+/// An event of the run, with the time it first happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    /// Time, s.
+    pub t_s: f64,
+    /// The wheel concerned (paper number), if any.
+    pub wheel: Option<usize>,
+}
+
+/// The first occurrence of each event.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Events {
+    /// The first wheel lift: a wheel unloaded for [`WHEEL_LIFT_MIN_S`] (the time it left the
+    /// ground).
+    pub wheel_lift: Option<Event>,
+    /// Rollover: roll beyond [`ROLLOVER_ROLL_RAD`] relative to the road, or every wheel of one
+    /// side lifted for [`ROLLOVER_SIDE_LIFT_S`]. It ends the run.
+    pub rollover: Option<Event>,
+}
+
+/// Where the vehicle is relative to its path.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PathState {
+    /// Arc length of the COG's projection on the path, m.
+    pub s_m: f64,
+    /// Offset of the COG to the left of the path, m.
+    pub lateral_error_m: f64,
+    /// Heading minus the path's heading, wrapped to (−π, π], rad.
+    pub heading_error_rad: f64,
+    /// Path heading at s, rad.
+    pub path_heading_rad: f64,
+}
+
+/// evsim's own state of one run (the engine's is in [`VehicleWorld`]): time, energy, the
+/// latest measurements and the statistics.
+#[derive(Debug, Clone)]
+pub struct RunState {
     /// Simulated time, s.
     pub t_s: f64,
     /// Steps taken.
     pub steps: u64,
-    steps_total: u64,
+    /// Steps the run will take.
+    pub steps_total: u64,
     /// Σ∫ p_in dt over all motors, J (regeneration negative): the paper's energy consumption.
     pub energy_in_j: f64,
-    /// Latest body speed, m/s.
+    /// Battery state.
+    pub battery: BatteryState,
+    /// Latest body speed along the heading, m/s.
     pub vx_mps: f64,
-    /// Latest body acceleration (finite difference over the step), m/s².
+    /// Latest body acceleration (finite difference of `vx_mps` over the step), m/s².
     pub ax_mps2: f64,
+    /// Latest body lateral acceleration (COG acceleration along the road-plane lateral axis,
+    /// finite difference over the step), m/s².
+    pub ay_mps2: f64,
+    /// Latest chassis motion.
+    pub chassis: ChassisMotion,
+    /// Latest position relative to the path.
+    pub path: PathState,
+    /// Arc length at the start, m.
+    pub s0_m: f64,
     /// COG x at the start, m.
     pub x0_m: f64,
+    /// Road-wheel angle the driver and steering system commanded (centre, δ), rad.
+    pub steer_command_rad: f64,
     /// Per-wheel samples of the last step.
     pub wheels: Vec<WheelSample>,
     /// Statistics.
     pub stats: RunStats,
-    diverged: Option<String>,
+    /// Events.
+    pub events: Events,
+    /// Why the run stopped early, if it did.
+    pub diverged: Option<String>,
+}
+
+/// The driver, its steering system and the wheels they steer.
+struct Steering {
+    driver: Driver,
+    system: SteeringSystem,
+    /// Wheel index of each of `system`'s steered wheels.
+    wheels: Vec<usize>,
+    angles_rad: Vec<f64>,
+}
+
+/// Per-step work buffers of the driven wheels (no allocation in the step).
+struct Buffers {
     driven: Vec<usize>,
     gear: Vec<f64>,
     omega_m: Vec<f64>,
@@ -83,9 +169,22 @@ pub struct Simulation {
     driven_load: Vec<f64>,
     driven_stiffness: Vec<f64>,
     commands: Vec<MotorCommand>,
-    wheel_torque: Vec<f64>,
+    actuation: Actuation,
     mu: Vec<f64>,
     contacts: Vec<WheelContact>,
+}
+
+/// A simulation in progress.
+pub struct Simulation {
+    model: Arc<VehicleModel>,
+    world: VehicleWorld,
+    controller: Controller,
+    steering: Option<Steering>,
+    reference: Reference,
+    friction: FrictionMap,
+    path: Path,
+    state: RunState,
+    buf: Buffers,
 }
 
 impl Simulation {
@@ -99,83 +198,213 @@ impl Simulation {
         let model = base
             .with_payload(scenario.scenario.payload_kg)
             .map_err(|e| e.in_file(&scenario.file))?;
-        Self::with_model(scenario, model)
+        Self::with_model(scenario, Arc::new(model))
     }
 
     /// A simulation of `scenario` with a given vehicle model instead of the one it names (for
     /// studies that change the model in code).
-    pub fn with_model(scenario: &ResolvedScenario, model: VehicleModel) -> Result<Self, SimError> {
+    pub fn with_model(
+        scenario: &ResolvedScenario,
+        model: Arc<VehicleModel>,
+    ) -> Result<Self, SimError> {
         let s = &scenario.scenario;
-        let world = VehicleWorld::new(&model, s.control_period_s, s.physics, s.initial_speed_mps);
+        let file = &scenario.file;
+        let field = |e| SimError::field(file, e);
         let controller =
-            Controller::new(&s.controller, &model, s.control_period_s, &scenario.file)?;
-        Ok(Self::from_parts(
+            Controller::new(&s.controller, &model, s.control_period_s).map_err(field)?;
+        let steering = match &s.driver {
+            None => None,
+            Some(config) => {
+                let (wheels, steered): (Vec<usize>, Vec<SteeredWheel>) =
+                    steered_wheels(&model).into_iter().unzip();
+                if wheels.is_empty() {
+                    return Err(SimError::invalid(
+                        file,
+                        "driver",
+                        format!("{config:?}"),
+                        format!(
+                            "the vehicle {} has no wheel with a steer_joint",
+                            model.urdf_path.display()
+                        ),
+                    ));
+                }
+                let geometry = driver_geometry(&model, &steered);
+                let driver = Driver::new(
+                    config,
+                    geometry,
+                    s.control_period_s,
+                    scenario.steer_schedule.clone(),
+                )
+                .map_err(field)?;
+                let system =
+                    SteeringSystem::new(&s.steering, steered, s.control_period_s).map_err(field)?;
+                let n = wheels.len();
+                Some(Steering {
+                    driver,
+                    system,
+                    wheels,
+                    angles_rad: vec![0.0; n],
+                })
+            }
+        };
+        let steering_joints = s.physics.steering_joints(steering.is_some());
+        if steering.is_some() && steering_joints == crate::world::SteeringJoints::Rigid {
+            return Err(SimError::invalid(
+                file,
+                "physics.steering",
+                "\"rigid\"",
+                "a run with a driver needs steerable knuckles: \"kinematic\" or \"servo\"",
+            ));
+        }
+        let start = match (&scenario.path, &s.start) {
+            (None, None) => None,
+            (path, start) => {
+                let path = path
+                    .clone()
+                    .unwrap_or_else(|| Path::straight(0.0, 0.0, 0.0));
+                let st = start.unwrap_or_default();
+                let p = path.at(st.s_m);
+                let (sin, cos) = p.heading_rad.sin_cos();
+                Some(StartPose {
+                    x_m: p.x_m - sin * st.lateral_offset_m,
+                    y_m: p.y_m + cos * st.lateral_offset_m,
+                    yaw_rad: p.heading_rad + st.heading_offset_rad,
+                })
+            }
+        };
+        let world = VehicleWorld::build(
+            &model,
+            &WorldSetup {
+                dt_s: s.control_period_s,
+                settings: s.physics,
+                steering: steering_joints,
+                initial_speed_mps: s.initial_speed_mps,
+                start,
+                surface: s.surface,
+            },
+        );
+        let path = match (&scenario.path, &s.start) {
+            (Some(p), _) => p.clone(),
+            // A start without a path: on the world x axis, at s = x.
+            (None, Some(_)) => Path::straight(0.0, 0.0, 0.0),
+            (None, None) => {
+                // The straight line through the COG along +x, where the chassis frame starts
+                // at the origin as it always has (the paper's runs are unchanged).
+                let c = world.chassis_motion(&model);
+                Path::straight(c.cog_ws[0], c.cog_ws[1], 0.0)
+            }
+        };
+        let steps_total = (scenario.duration_s / world.dt_s()).round() as u64;
+        Ok(Self::assemble(
             model,
             world,
             controller,
+            steering,
             scenario.reference.clone(),
             scenario.friction.clone(),
-            scenario.duration_s,
+            path,
+            steps_total,
         ))
     }
 
-    /// Assembles a simulation from its parts.
-    pub fn from_parts(
-        model: VehicleModel,
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        model: Arc<VehicleModel>,
         world: VehicleWorld,
         controller: Controller,
-        reference: SpeedReference,
-        friction: FrictionSchedule,
-        duration_s: f64,
+        steering: Option<Steering>,
+        reference: Reference,
+        friction: FrictionMap,
+        path: Path,
+        steps_total: u64,
     ) -> Self {
         let driven: Vec<usize> = (0..model.wheels.len())
             .filter(|i| model.wheels[*i].motor.is_some())
             .collect();
         let gear = driven.iter().map(|i| model.wheels[*i].gear_ratio).collect();
         let n = model.wheels.len();
-        let battery = BatteryState::new(&model.battery);
-        let x0_m = world.cog_ws(&model).x;
-        let vx_mps = world.forward_speed_mps(&model);
-        let steps_total = (duration_s / world.dt_s()).round() as u64;
-        let mut sim = Self {
-            controller,
-            reference,
-            friction,
-            battery,
+        let m = driven.len();
+        let chassis = world.chassis_motion(&model);
+        let projection = path.project(chassis.cog_ws[0], chassis.cog_ws[1], None);
+        let state = RunState {
             t_s: 0.0,
             steps: 0,
             steps_total,
             energy_in_j: 0.0,
-            vx_mps,
+            battery: BatteryState::new(&model.battery),
+            vx_mps: world.forward_speed_mps(&model),
             ax_mps2: 0.0,
-            x0_m,
+            ay_mps2: 0.0,
+            chassis,
+            path: PathState::default(),
+            s0_m: projection.point.s_m,
+            x0_m: world.cog_ws(&model).x,
+            steer_command_rad: 0.0,
             wheels: vec![WheelSample::default(); n],
             stats: RunStats::default(),
+            events: Events::default(),
             diverged: None,
-            omega_m: vec![0.0; driven.len()],
-            applied_torque: vec![0.0; driven.len()],
-            driven_load: vec![0.0; driven.len()],
-            driven_stiffness: vec![0.0; driven.len()],
-            commands: vec![MotorCommand::default(); driven.len()],
+        };
+        let buf = Buffers {
+            omega_m: vec![0.0; m],
+            applied_torque: vec![0.0; m],
+            driven_load: vec![0.0; m],
+            driven_stiffness: vec![0.0; m],
+            commands: vec![MotorCommand::default(); m],
             driven,
             gear,
-            wheel_torque: vec![0.0; n],
+            actuation: Actuation::zero(n),
             mu: vec![0.0; n],
             contacts: vec![WheelContact::default(); n],
+        };
+        let mut sim = Self {
             model,
             world,
+            controller,
+            steering,
+            reference,
+            friction,
+            path,
+            state,
+            buf,
         };
+        sim.measure_chassis(0.0);
         // The scene starts in static equilibrium: the contacts of "step 0" are the static loads
         // on the road's friction, so the first observation and log row are not empty.
         let statics = sim.model.static_wheel_loads_n();
-        for (i, sample) in sim.wheels.iter_mut().enumerate() {
-            let x = sim.world.wheel_contact_x_m(&sim.model, i);
-            sample.contact.fz_n = statics[i];
-            sample.contact.contact_x_ws_m = x;
-            sample.contact.mu = sim.friction.mu_at(0.0, x);
+        for (i, z) in statics.iter().enumerate() {
+            let [x, y] = sim.world.wheel_contact_xy_m(&sim.model, i);
+            let contact = &mut sim.state.wheels[i].contact;
+            contact.fz_n = *z;
+            contact.contact_x_ws_m = x;
+            contact.contact_y_ws_m = y;
+        }
+        for i in 0..n {
+            let mu = sim.mu_under(i);
+            sim.state.wheels[i].contact.mu = mu;
         }
         sim.measure_wheels();
         sim
+    }
+
+    /// The vehicle model (immutable for the run).
+    pub fn model(&self) -> &VehicleModel {
+        &self.model
+    }
+
+    /// The physics scene.
+    pub fn world(&self) -> &VehicleWorld {
+        &self.world
+    }
+
+    /// The run state.
+    pub fn state(&self) -> &RunState {
+        &self.state
+    }
+
+    /// The path the run is measured against (and a driver follows).
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 
     /// The controller.
@@ -183,112 +412,195 @@ impl Simulation {
         &self.controller
     }
 
-    /// Whether the scenario's duration has been simulated, or the run diverged.
+    /// Whether the scenario's duration has been simulated, or the run stopped early.
     pub fn finished(&self) -> bool {
-        self.steps >= self.steps_total || self.diverged.is_some()
+        self.state.steps >= self.state.steps_total || self.state.diverged.is_some()
     }
 
-    /// The divergence that stopped the run, if any.
+    /// Why the run stopped early, if it did.
     pub fn divergence(&self) -> Option<SimError> {
-        self.diverged.clone().map(|what| SimError::Diverged {
-            t_s: self.t_s,
+        self.state.diverged.clone().map(|what| SimError::Diverged {
+            t_s: self.state.t_s,
             what,
         })
     }
 
     /// Total number of steps of the run.
     pub fn steps_total(&self) -> u64 {
-        self.steps_total
+        self.state.steps_total
     }
 
-    /// The speed reference at the current time, m/s.
+    /// Distance travelled along the path since the start, m.
+    pub fn path_travelled_m(&self) -> f64 {
+        self.state.path.s_m - self.state.s0_m
+    }
+
+    /// The speed reference now, m/s.
     pub fn v_ref_mps(&self) -> f64 {
-        self.reference.speed_at(self.t_s)
+        self.reference
+            .speed_at(self.state.t_s, self.path_travelled_m())
     }
 
-    /// Travelled distance of the COG, m.
+    /// Displacement of the COG along world x since the start, m (the distance of a run along
+    /// the x axis).
     pub fn distance_m(&self) -> f64 {
-        self.world.cog_ws(&self.model).x - self.x0_m
+        self.world.cog_ws(&self.model).x - self.state.x0_m
+    }
+
+    /// μ under wheel `i` at its last contact point.
+    fn mu_under(&self, i: usize) -> f64 {
+        let c = &self.state.wheels[i].contact;
+        // Arc length of the contact point: the COG's, plus its offset along the path tangent.
+        let (sin, cos) = self.state.path.path_heading_rad.sin_cos();
+        let [x, y, _] = self.state.chassis.cog_ws;
+        let s = self.state.path.s_m + (c.contact_x_ws_m - x) * cos + (c.contact_y_ws_m - y) * sin;
+        self.friction.mu_at(RoadPoint {
+            t_s: self.state.t_s,
+            x_m: c.contact_x_ws_m,
+            y_m: c.contact_y_ws_m,
+            s_m: s,
+        })
+    }
+
+    /// Chassis motion and the path projection after a step of length `dt` (0 at the start).
+    fn measure_chassis(&mut self, dt: f64) {
+        let prev = self.state.chassis;
+        let now = self.world.chassis_motion(&self.model);
+        if dt > 0.0 {
+            let (sin, cos) = now.yaw_rad.sin_cos();
+            let dvx = now.cog_velocity_ws[0] - prev.cog_velocity_ws[0];
+            let dvy = now.cog_velocity_ws[1] - prev.cog_velocity_ws[1];
+            self.state.ay_mps2 = (-sin * dvx + cos * dvy) / dt;
+        }
+        self.state.chassis = now;
+        let hint = (self.state.steps > 0).then_some(self.state.path.s_m);
+        let p = self.path.project(now.cog_ws[0], now.cog_ws[1], hint);
+        let heading_error = wrap_angle(now.yaw_rad - p.point.heading_rad);
+        self.state.path = PathState {
+            s_m: p.point.s_m,
+            lateral_error_m: p.lateral_error_m,
+            heading_error_rad: heading_error,
+            path_heading_rad: p.point.heading_rad,
+        };
     }
 
     fn measure_wheels(&mut self) {
         for (i, w) in self.model.wheels.iter().enumerate() {
             let state = self.world.wheel_state(&self.model, i);
-            self.wheels[i].state = state;
-            self.wheels[i].omega_m_radps = state.omega_w_radps * w.gear_ratio;
+            let sample = &mut self.state.wheels[i];
+            sample.state = state;
+            sample.omega_m_radps = state.omega_w_radps * w.gear_ratio;
+            if self.world.is_steerable(i) {
+                sample.steer_rad = self.world.steer_angle_rad(&self.model, i);
+            }
         }
         // The road under each wheel now: used by the next step's tyres and, through D_s, by
         // its controller.
-        for (mu, w) in self.mu.iter_mut().zip(&self.wheels) {
-            *mu = self.friction.mu_at(self.t_s, w.contact.contact_x_ws_m);
+        for i in 0..self.model.wheels.len() {
+            self.buf.mu[i] = self.mu_under(i);
         }
-        for (k, &i) in self.driven.iter().enumerate() {
-            let w = &self.wheels[i];
-            self.omega_m[k] = w.omega_m_radps;
-            self.applied_torque[k] = w.motor.torque_nm;
-            self.driven_load[k] = w.contact.fz_n;
-            self.driven_stiffness[k] =
-                evsim_tyre::driving_stiffness(&self.model.wheels[i].tyre.longitudinal, self.mu[i]);
+        for (k, &i) in self.buf.driven.iter().enumerate() {
+            let w = &self.state.wheels[i];
+            self.buf.omega_m[k] = w.omega_m_radps;
+            self.buf.applied_torque[k] = w.motor.torque_nm;
+            self.buf.driven_load[k] = w.contact.fz_n;
+            self.buf.driven_stiffness[k] = evsim_tyre::driving_stiffness(
+                &self.model.wheels[i].tyre.longitudinal,
+                self.buf.mu[i],
+            );
         }
     }
 
-    /// One control period: measure, command, motors, physics, battery, bookkeeping.
+    /// The driver's and the steering system's road-wheel angles for this period.
+    fn steer(&mut self) {
+        let Some(st) = &mut self.steering else {
+            return;
+        };
+        let c = &self.state.chassis;
+        let obs = DriverObservation {
+            t_s: self.state.t_s,
+            x_m: c.cog_ws[0],
+            y_m: c.cog_ws[1],
+            yaw_rad: c.yaw_rad,
+            vx_mps: c.vx_mps,
+            yaw_rate_radps: c.yaw_rate_radps,
+        };
+        let command: SteerCommand = st.driver.command(&obs, &self.path);
+        self.state.steer_command_rad = st.system.step(command, &mut st.angles_rad);
+        for (&i, &a) in st.wheels.iter().zip(&st.angles_rad) {
+            self.buf.actuation.steer_rad[i] = a;
+        }
+    }
+
+    /// One control period: measure, command (motors and steering), physics, battery,
+    /// bookkeeping.
     pub fn step(&mut self) {
         let dt = self.world.dt_s();
         let v_ref = self.v_ref_mps();
         let obs = Observation {
-            t_s: self.t_s,
+            t_s: self.state.t_s,
             dt_s: dt,
             v_ref_mps: v_ref,
-            vx_mps: self.vx_mps,
-            ax_mps2: self.ax_mps2,
-            omega_m_radps: &self.omega_m,
-            gear_ratio: &self.gear,
-            motor_torque_nm: &self.applied_torque,
-            wheel_load_n: &self.driven_load,
-            driving_stiffness: &self.driven_stiffness,
+            vx_mps: self.state.vx_mps,
+            ax_mps2: self.state.ax_mps2,
+            omega_m_radps: &self.buf.omega_m,
+            gear_ratio: &self.buf.gear,
+            motor_torque_nm: &self.buf.applied_torque,
+            wheel_load_n: &self.buf.driven_load,
+            driving_stiffness: &self.buf.driven_stiffness,
         };
-        self.controller.command(&obs, &mut self.commands);
+        self.controller.command(&obs, &mut self.buf.commands);
+        self.steer();
 
         let mut p_in_w = 0.0;
-        self.wheel_torque.fill(0.0);
-        for (k, &i) in self.driven.iter().enumerate() {
+        self.buf.actuation.wheel_torque_nm.fill(0.0);
+        for (k, &i) in self.buf.driven.iter().enumerate() {
             let w = &self.model.wheels[i];
             let Some((_, motor)) = &w.motor else { continue };
-            let cmd = self.commands[k];
-            let op = limited_operating_point(motor, cmd.torque_nm, cmd.i_od_a, self.omega_m[k]);
-            self.wheel_torque[i] = w.gear_ratio * op.torque_nm;
+            let cmd = self.buf.commands[k];
+            let op = limited_operating_point(motor, cmd.torque_nm, cmd.i_od_a, self.buf.omega_m[k]);
+            self.buf.actuation.wheel_torque_nm[i] = w.gear_ratio * op.torque_nm;
             p_in_w += op.p_in_w;
-            self.wheels[i].motor = op;
-            self.wheels[i].command = cmd;
+            self.state.wheels[i].motor = op;
+            self.state.wheels[i].command = cmd;
         }
         self.world.step(
             &self.model,
-            &self.wheel_torque,
-            &self.mu,
-            &mut self.contacts,
+            &self.buf.actuation,
+            &self.buf.mu,
+            &mut self.buf.contacts,
         );
 
-        self.energy_in_j += p_in_w * dt;
-        battery::step(&self.model.battery, &mut self.battery, p_in_w, dt);
-        self.stats.battery_power_limited |= self.battery.power_limited;
-        self.t_s = (self.steps + 1) as f64 * dt;
-        self.steps += 1;
+        let st = &mut self.state;
+        st.energy_in_j += p_in_w * dt;
+        battery::step(&self.model.battery, &mut st.battery, p_in_w, dt);
+        st.stats.battery_power_limited |= st.battery.power_limited;
+        st.t_s = (st.steps + 1) as f64 * dt;
+        st.steps += 1;
 
         let vx = self.world.forward_speed_mps(&self.model);
-        if !vx.is_finite() || !self.energy_in_j.is_finite() {
-            self.diverged = Some(format!(
-                "body speed {vx} m/s, energy {} J",
-                self.energy_in_j
-            ));
+        if !vx.is_finite() || !st.energy_in_j.is_finite() {
+            st.diverged = Some(format!("body speed {vx} m/s, energy {} J", st.energy_in_j));
         }
-        self.ax_mps2 = (vx - self.vx_mps) / dt;
-        self.vx_mps = vx;
-        for (sample, contact) in self.wheels.iter_mut().zip(&self.contacts) {
+        st.ax_mps2 = (vx - st.vx_mps) / dt;
+        st.vx_mps = vx;
+        for (sample, contact) in st.wheels.iter_mut().zip(&self.buf.contacts) {
             sample.contact = *contact;
+            sample.unloaded_s = if contact.fz_n > 0.0 {
+                0.0
+            } else {
+                sample.unloaded_s + dt
+            };
         }
+        self.measure_chassis(dt);
         self.measure_wheels();
-        for (sample, wheel) in self.wheels.iter().zip(&self.model.wheels) {
+        self.update_stats(v_ref, vx, dt);
+        self.detect_events(dt);
+    }
+
+    fn update_stats(&mut self, v_ref: f64, vx: f64, dt: f64) {
+        let st = &mut self.state;
+        for (sample, wheel) in st.wheels.iter().zip(&self.model.wheels) {
             let contact = &sample.contact;
             // Below 1 m/s the slip ratio of eq. (6) is dominated by ε: not counted.
             let speed = sample
@@ -298,14 +610,136 @@ impl Simulation {
                 .max((wheel.radius_m * sample.state.omega_w_radps).abs());
             if contact.fz_n > 0.0 && speed >= SLIP_STATS_MIN_SPEED_MPS {
                 let slip = contact.forces.slip_ratio.abs();
-                self.stats.slip_abs_sum += slip;
-                self.stats.slip_count += 1;
-                self.stats.slip_abs_max = self.stats.slip_abs_max.max(slip);
+                st.stats.slip_abs_sum += slip;
+                st.stats.slip_count += 1;
+                st.stats.slip_abs_max = st.stats.slip_abs_max.max(slip);
             }
         }
-        self.stats.speed_error_sq_integral += (v_ref - vx).powi(2) * dt;
+        st.stats.speed_error_sq_integral += (v_ref - vx).powi(2) * dt;
         let (err_m, err_rad) = self.world.joint_error();
-        self.stats.joint_error_max_m = self.stats.joint_error_max_m.max(err_m);
-        self.stats.joint_error_max_rad = self.stats.joint_error_max_rad.max(err_rad);
+        st.stats.joint_error_max_m = st.stats.joint_error_max_m.max(err_m);
+        st.stats.joint_error_max_rad = st.stats.joint_error_max_rad.max(err_rad);
+        st.stats.lateral_error_max_m = st
+            .stats
+            .lateral_error_max_m
+            .max(st.path.lateral_error_m.abs());
+    }
+
+    /// Wheel lift and rollover; a rollover ends the run.
+    fn detect_events(&mut self, dt: f64) {
+        let st = &mut self.state;
+        if st.events.wheel_lift.is_none()
+            && let Some(i) = st.wheels.iter().position(WheelSample::lifted)
+        {
+            st.events.wheel_lift = Some(Event {
+                t_s: st.t_s - st.wheels[i].unloaded_s + dt,
+                wheel: Some(self.model.wheels[i].number),
+            });
+        }
+        let roll = self.world.roll_to_road_rad();
+        st.stats.roll_max_rad = st.stats.roll_max_rad.max(roll.abs());
+        let side_off = |left: bool| {
+            let mut any = false;
+            let all = self
+                .model
+                .wheels
+                .iter()
+                .zip(&st.wheels)
+                .filter(|(w, _)| {
+                    if left {
+                        w.centre_cs.y > 0.0
+                    } else {
+                        w.centre_cs.y < 0.0
+                    }
+                })
+                .all(|(_, s)| {
+                    any = true;
+                    s.unloaded_s >= ROLLOVER_SIDE_LIFT_S
+                });
+            any && all
+        };
+        if st.events.rollover.is_none()
+            && (roll.abs() > ROLLOVER_ROLL_RAD || side_off(true) || side_off(false))
+        {
+            st.events.rollover = Some(Event {
+                t_s: st.t_s,
+                wheel: None,
+            });
+            st.diverged = Some(format!(
+                "rollover: roll {:.1}° relative to the road (limit {:.0}°, or one side's wheels off the ground for {ROLLOVER_SIDE_LIFT_S} s)",
+                roll.to_degrees(),
+                ROLLOVER_ROLL_RAD.to_degrees()
+            ));
+        }
+    }
+}
+
+/// The wheels with a steer joint, with their position relative to the rear axle, for the
+/// steering system.
+fn steered_wheels(model: &VehicleModel) -> Vec<(usize, SteeredWheel)> {
+    let geometry = model.axle_geometry();
+    let rear_x = model.cog_cs().x - geometry.cog_to_rear_axle_m;
+    model
+        .wheels
+        .iter()
+        .enumerate()
+        .filter_map(|(i, w)| {
+            let knuckle = model.links[w.link].parent?;
+            let joint = model.links[knuckle].joint.as_ref()?;
+            let JointKind::Steer {
+                lower_rad,
+                upper_rad,
+            } = joint.kind
+            else {
+                return None;
+            };
+            w.steer_joint.as_ref()?;
+            Some((
+                i,
+                SteeredWheel {
+                    x_from_rear_axle_m: w.centre_cs.x - rear_x,
+                    y_m: w.centre_cs.y,
+                    lower_rad,
+                    upper_rad,
+                },
+            ))
+        })
+        .collect()
+}
+
+/// What a driver needs of the vehicle.
+fn driver_geometry(model: &VehicleModel, steered: &[SteeredWheel]) -> DriverGeometry {
+    let g = model.axle_geometry();
+    let max = steered
+        .iter()
+        .map(|w| w.upper_rad.min(-w.lower_rad))
+        .fold(f64::INFINITY, f64::min);
+    DriverGeometry {
+        wheelbase_m: g.wheelbase_m,
+        cog_to_front_axle_m: g.cog_to_front_axle_m,
+        cog_to_rear_axle_m: g.cog_to_rear_axle_m,
+        max_road_wheel_angle_rad: max,
+    }
+}
+
+/// An angle wrapped to (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = a.rem_euclid(TAU);
+    if w > PI { w - TAU } else { w }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_wrap_into_the_half_open_interval() {
+        use std::f64::consts::PI;
+        assert_eq!(wrap_angle(0.0), 0.0);
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-15);
+        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
     }
 }

@@ -4,7 +4,8 @@
 //! rapier contacts.
 
 use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
-use evsim_vehicle::{JointKind, MassProps, VehicleModel};
+use evsim_vehicle::error::check_non_negative;
+use evsim_vehicle::{FieldError, JointKind, JointModel, MassProps, VehicleModel};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rapier3d_f64::parry::query::Ray;
 use rapier3d_f64::prelude::*;
@@ -48,17 +49,23 @@ pub enum JointFormulation {
 }
 
 /// How the URDF's steering joints are simulated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SteeringJoints {
-    /// No steering command exists yet, so each knuckle is rigid at zero steer: it is merged into
-    /// its parent body (mass, centre of mass and inertia added), which takes its body and its
-    /// joint out of rapier's solver. Default.
-    #[default]
+    /// Each knuckle is rigid at zero steer: it is merged into its parent body (mass, centre of
+    /// mass and inertia added), which takes its body and its joint out of rapier's solver. The
+    /// default of a run that does not steer.
     Rigid,
-    /// Each knuckle is its own body on a revolute joint, held at zero steer by a position servo
-    /// (`steer_stiffness_nm_per_rad`, `steer_damping_nms_per_rad`). Use it with
-    /// `solver_iterations = 4`: with one, these joints separate by up to 0.3 mm over an NEDC.
+    /// Each knuckle is merged as with `rigid`, and the wheel's spin joint frame on the carrier
+    /// is turned about the steer axis to the commanded road-wheel angle every step: an ideal
+    /// position-controlled steering (the actuator's rate limit and lag are in the steering
+    /// system before it). Same bodies and joints as `rigid`; the knuckle's own yaw inertia
+    /// (0.01 kg m² each in the preset) stays with the chassis. The default of a run that steers.
+    Kinematic,
+    /// Each knuckle is its own body on a revolute joint, held at the commanded angle by a
+    /// position servo (`steer_stiffness_nm_per_rad`, `steer_damping_nms_per_rad`), so the
+    /// steering torque is resisted by a finite stiffness. Use it with `solver_iterations = 4`:
+    /// with one, these joints separate by up to 0.3 mm over an NEDC.
     Servo,
 }
 
@@ -75,9 +82,10 @@ pub struct PhysicsSettings {
     /// spins out, which the paper's tests do not study.
     #[serde(default)]
     pub longitudinal_only: bool,
-    /// Steering joints rigid (default) or servo-held.
+    /// Steering joints: `rigid`, `kinematic` or `servo` (default: `rigid` for a run that does
+    /// not steer, `kinematic` for one that does).
     #[serde(default)]
-    pub steering: SteeringJoints,
+    pub steering: Option<SteeringJoints>,
     /// rapier solver iterations (its internal substeps) per physics step, >= 1. Default: 1 with
     /// impulse joints, 4 (rapier's own default) with the multibody. For the impulse joints of
     /// this jointed tree without contacts one is enough: in the eleven runs of `evsim reproduce
@@ -118,6 +126,37 @@ impl PhysicsSettings {
             JointFormulation::Multibody => 4,
         })
     }
+
+    /// The steering joints in effect for a run that steers (`steers`) or not.
+    pub fn steering_joints(&self, steers: bool) -> SteeringJoints {
+        self.steering.unwrap_or(if steers {
+            SteeringJoints::Kinematic
+        } else {
+            SteeringJoints::Rigid
+        })
+    }
+
+    /// Checks the values (`field` prefix `physics`).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if self.solver_iterations == Some(0) {
+            return Err(FieldError::new(
+                "physics.solver_iterations",
+                0,
+                "must be >= 1",
+            ));
+        }
+        if self.substeps == 0 {
+            return Err(FieldError::new("physics.substeps", 0, "must be >= 1"));
+        }
+        check_non_negative(
+            "physics.steer_stiffness_nm_per_rad",
+            self.steer_stiffness_nm_per_rad,
+        )?;
+        check_non_negative(
+            "physics.steer_damping_nms_per_rad",
+            self.steer_damping_nms_per_rad,
+        )
+    }
 }
 
 impl Default for PhysicsSettings {
@@ -125,7 +164,7 @@ impl Default for PhysicsSettings {
         Self {
             joints: JointFormulation::default(),
             longitudinal_only: false,
-            steering: SteeringJoints::default(),
+            steering: None,
             solver_iterations: None,
             substeps: one(),
             steer_stiffness_nm_per_rad: steer_stiffness(),
@@ -143,10 +182,167 @@ pub struct WheelContact {
     pub fz_n: f64,
     /// Longitudinal and lateral forces and slips.
     pub forces: TyreForces,
-    /// Contact point x in the world (distance along the road), m.
+    /// Contact point x in the world, m.
     pub contact_x_ws_m: f64,
+    /// Contact point y in the world, m.
+    pub contact_y_ws_m: f64,
     /// Road friction used.
     pub mu: f64,
+}
+
+/// The one input of a world step besides the road: what the actuators apply in this control
+/// period, per wheel in paper order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Actuation {
+    /// Drive torque at the wheel, G_i T_m,i, N m (0 for an undriven wheel).
+    pub wheel_torque_nm: Vec<f64>,
+    /// Road-wheel angle of each wheel's steer joint, rad, positive to the left (ignored for a
+    /// wheel without one, and while the steering joints are rigid).
+    pub steer_rad: Vec<f64>,
+}
+
+impl Actuation {
+    /// Zero torque and zero steer for `wheels` wheels.
+    pub fn zero(wheels: usize) -> Self {
+        Self {
+            wheel_torque_nm: vec![0.0; wheels],
+            steer_rad: vec![0.0; wheels],
+        }
+    }
+}
+
+/// The road surface: a plane through the origin with a grade along world x and a cross slope
+/// along world y (`[surface]` in a scenario). Gravity stays vertical, so on a slope it has a
+/// component along the road, and the tyres' normal is the plane's.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Surface {
+    /// Rise per run along +x, % (5 = 5 m up per 100 m ahead; default 0).
+    #[serde(default)]
+    pub grade_percent: f64,
+    /// Rise per run along +y (to the left), % (banking; default 0).
+    #[serde(default)]
+    pub cross_slope_percent: f64,
+}
+
+impl Surface {
+    /// Checks the values (at most 100 %, 45°, each way).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        for (field, v) in [
+            ("surface.grade_percent", self.grade_percent),
+            ("surface.cross_slope_percent", self.cross_slope_percent),
+        ] {
+            if !(v.is_finite() && v.abs() <= 100.0) {
+                return Err(FieldError::new(
+                    field,
+                    v,
+                    "must be a finite number in [-100, 100]",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Unit normal of the plane z = x·grade + y·cross_slope (exactly +z when flat).
+    pub fn normal(&self) -> Vector {
+        if *self == Self::default() {
+            return Vector::Z;
+        }
+        Vector::new(
+            -self.grade_percent / 100.0,
+            -self.cross_slope_percent / 100.0,
+            1.0,
+        )
+        .normalize()
+    }
+
+    /// Height of the plane at (x, y), m.
+    pub fn height_m(&self, x_m: f64, y_m: f64) -> f64 {
+        (x_m * self.grade_percent + y_m * self.cross_slope_percent) / 100.0
+    }
+
+    /// The rotation taking the flat road (normal +z) onto this plane, by the shortest arc.
+    fn rotation(&self) -> Rotation {
+        Rotation::from_rotation_arc(Vector::Z, self.normal())
+    }
+}
+
+/// Where the vehicle starts: the COG's horizontal position and the chassis heading.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StartPose {
+    /// COG x, m.
+    pub x_m: f64,
+    /// COG y, m.
+    pub y_m: f64,
+    /// Heading of the chassis x axis about the road normal, rad (0 = world +x).
+    pub yaw_rad: f64,
+}
+
+/// Everything [`VehicleWorld::build`] needs besides the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorldSetup {
+    /// Control period (and physics step), s.
+    pub dt_s: f64,
+    /// Physics settings.
+    pub settings: PhysicsSettings,
+    /// Steering joints in effect (see [`PhysicsSettings::steering_joints`]).
+    pub steering: SteeringJoints,
+    /// Initial forward speed, wheels rolling, m/s.
+    pub initial_speed_mps: f64,
+    /// Start pose; `None` puts the chassis frame at the world origin heading +x.
+    pub start: Option<StartPose>,
+    /// The road plane.
+    pub surface: Surface,
+}
+
+/// The chassis motion in the road's terms (ISO 8855 vehicle axes), from the body states.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ChassisMotion {
+    /// COG position in the world, m.
+    pub cog_ws: [f64; 3],
+    /// COG velocity in the world, m/s.
+    pub cog_velocity_ws: [f64; 3],
+    /// Yaw ψ, roll φ, pitch θ of the chassis (z-y-x Euler angles in the world; pitch positive
+    /// nose down, roll positive left side up), rad.
+    pub yaw_rad: f64,
+    /// Roll φ, rad.
+    pub roll_rad: f64,
+    /// Pitch θ, rad.
+    pub pitch_rad: f64,
+    /// Yaw rate about the road normal, rad/s.
+    pub yaw_rate_radps: f64,
+    /// COG velocity along the heading (the chassis x axis in the road plane), m/s.
+    pub vx_mps: f64,
+    /// COG velocity along the road-plane lateral axis (left positive), m/s.
+    pub vy_mps: f64,
+}
+
+/// How a wheel's steering is actuated in the scene.
+#[derive(Debug, Clone, Copy)]
+enum SteerHandle {
+    /// The spin joint's frame on the carrier, turned about the steer axis.
+    Kinematic {
+        joint: JointRef,
+        /// Pose of the knuckle frame in the carrier body at zero steer.
+        knuckle_in_body: Isometry3<f64>,
+        /// The steer axis, knuckle frame.
+        steer_axis: nalgebra::Unit<Vector3<f64>>,
+        /// The spin joint's origin in the knuckle frame.
+        spin_origin: Isometry3<f64>,
+        /// Rotation taking x onto the spin axis in the wheel frame.
+        align: Rotation,
+        /// Index of the joint in the joint-error list, whose expected origin turns with it.
+        solved: usize,
+    },
+    /// The steer joint's position servo.
+    Servo { joint: JointRef },
+}
+
+/// A rapier joint of either formulation.
+#[derive(Debug, Clone, Copy)]
+enum JointRef {
+    Impulse(ImpulseJointHandle),
+    Multibody(MultibodyJointHandle),
 }
 
 /// Per-step measurement of one wheel.
@@ -201,7 +397,7 @@ impl BodyLayout {
             let merged = match (link.parent, &link.joint) {
                 (Some(parent), Some(joint)) => match joint.kind {
                     JointKind::Fixed => Some(parent),
-                    JointKind::Steer { .. } if steering == SteeringJoints::Rigid => Some(parent),
+                    JointKind::Steer { .. } if steering != SteeringJoints::Servo => Some(parent),
                     _ => None,
                 },
                 _ => None,
@@ -242,6 +438,7 @@ impl BodyLayout {
 }
 
 /// A joint between two bodies, as the joint-error measurement needs it.
+#[derive(Debug, Clone, Copy)]
 struct SolvedJoint {
     parent_body: usize,
     child_body: usize,
@@ -267,6 +464,14 @@ pub struct VehicleWorld {
     /// Control period, s.
     dt_s: f64,
     settings: PhysicsSettings,
+    /// How each wheel is steered (None: not steerable in this scene).
+    steer: Vec<Option<(SteerHandle, [f64; 2])>>,
+    /// The road-wheel angle last set on each wheel's joint, rad.
+    steer_applied_rad: Vec<f64>,
+    /// Each wheel's spin axis in the chassis frame at zero steer (for the steer measurement).
+    axle_at_zero_steer_cs: Vec<Vector>,
+    /// Unit normal of the road plane.
+    normal: Vector,
 }
 
 /// Kinematic quantities shared by the force computation and the measurement.
@@ -282,20 +487,45 @@ struct WheelFrame {
 
 impl WheelFrame {
     /// Down in the wheel plane (perpendicular to the axle): the direction of the ground ray.
-    fn down(&self) -> Vector {
-        (-Vector::Z + self.axle * self.axle.z).normalize_or_zero()
+    fn down(&self, normal: Vector) -> Vector {
+        (-normal + self.axle * self.axle.dot(normal)).normalize_or_zero()
     }
 }
 
 impl VehicleWorld {
-    /// Builds the scene with the chassis at rest in its static equilibrium pose (tyre deflections
-    /// from statics), moving forward at `initial_speed_mps` with rolling wheels.
+    /// Builds the scene on a flat road with the chassis frame at the origin heading +x, at rest
+    /// in its static equilibrium pose (tyre deflections from statics), moving forward at
+    /// `initial_speed_mps` with rolling wheels and rigid steering.
     pub fn new(
         model: &VehicleModel,
         dt_s: f64,
         settings: PhysicsSettings,
         initial_speed_mps: f64,
     ) -> Self {
+        Self::build(
+            model,
+            &WorldSetup {
+                dt_s,
+                settings,
+                steering: settings.steering_joints(false),
+                initial_speed_mps,
+                start: None,
+                surface: Surface::default(),
+            },
+        )
+    }
+
+    /// Builds the scene of `setup`: the chassis in its static equilibrium pose on the road
+    /// plane at the start pose, moving forward at the initial speed with rolling wheels.
+    pub fn build(model: &VehicleModel, setup: &WorldSetup) -> Self {
+        let WorldSetup {
+            dt_s,
+            settings,
+            steering,
+            initial_speed_mps,
+            start,
+            surface,
+        } = *setup;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
         world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
@@ -305,20 +535,33 @@ impl VehicleWorld {
         // check per body and step (results bit-identical).
         world.integration_parameters.max_ccd_substeps = 0;
 
-        // Flat road: the top face of a large fixed box lies at z = 0.
+        // The road: the top face of a large fixed box lies in the road plane (z = 0 when flat).
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
+        let flat = surface == Surface::default();
+        let box_pose = if flat {
+            Pose::from_translation(Vector::new(0.0, 0.0, -1.0))
+        } else {
+            let tilt = surface.rotation();
+            Pose::from_parts(tilt * Vector::new(0.0, 0.0, -1.0), tilt)
+        };
         let ground = world.colliders.insert_with_parent(
             ColliderBuilder::cuboid(1.0e6, 1.0e3, 1.0)
-                .translation(Vector::new(0.0, 0.0, -1.0))
+                .position(box_pose)
                 .build(),
             ground_body,
             &mut world.bodies,
         );
 
-        let layout = BodyLayout::of(model, settings.steering);
-        let chassis_pose = equilibrium_pose(model);
+        let layout = BodyLayout::of(model, steering);
+        let chassis_pose = start_pose(model, start, &surface);
         let mut bodies = Vec::with_capacity(layout.props.len());
+        let wheel_bodies: Vec<usize> = model
+            .wheels
+            .iter()
+            .map(|w| layout.link_body[w.link])
+            .collect();
         let mut joints = Vec::new();
+        let mut steer = vec![None; model.wheels.len()];
         let props: Vec<BodyProps> = layout.props.iter().map(BodyProps::from).collect();
         for (b, body_props) in props.iter().enumerate() {
             let mprops = MassProperties::with_inertia_matrix(
@@ -330,7 +573,15 @@ impl VehicleWorld {
             let mut builder = RigidBodyBuilder::dynamic()
                 .pose(pose_of(&(chassis_pose * root.pose_cs)))
                 .additional_mass_properties(mprops)
-                .can_sleep(false);
+                .can_sleep(false)
+                // With impulse joints a wheel's gyroscopic term is applied by
+                // `apply_gyroscopic`, not by rapier's explicit per-substep pass, whose error on
+                // a spinning wheel in a turn acts as a yaw moment of first order in the step
+                // (4 % on the radius of a 10 m/s turn at 1 ms). The multibody's reduced
+                // coordinates handle it themselves.
+                .gyroscopic_forces_enabled(
+                    settings.joints == JointFormulation::Multibody || !wheel_bodies.contains(&b),
+                );
             if b == 0 && settings.longitudinal_only {
                 builder = builder.locked_axes(
                     LockedAxes::TRANSLATION_LOCKED_Y
@@ -379,12 +630,50 @@ impl VehicleWorld {
                 axis,
             });
             let (b1, b2) = (bodies[parent_body], bodies[child_body]);
-            match settings.joints {
-                JointFormulation::Impulse => {
-                    world.impulse_joints.insert(b1, b2, builder.build(), true);
-                }
-                JointFormulation::Multibody => {
-                    world.multibody_joints.insert(b1, b2, builder.build(), true);
+            let handle =
+                match settings.joints {
+                    JointFormulation::Impulse => Some(JointRef::Impulse(
+                        world.impulse_joints.insert(b1, b2, builder.build(), true),
+                    )),
+                    JointFormulation::Multibody => world
+                        .multibody_joints
+                        .insert(b1, b2, builder.build(), true)
+                        .map(JointRef::Multibody),
+                };
+            let Some(joint_ref) = handle else { continue };
+            // The wheel this joint steers, if any: its own steer joint (servo), or the spin
+            // joint of a wheel whose knuckle is merged and turned kinematically.
+            for (w, wheel) in model.wheels.iter().enumerate() {
+                let Some(knuckle) = model.links[wheel.link].parent else {
+                    continue;
+                };
+                let Some(JointModel {
+                    kind:
+                        JointKind::Steer {
+                            lower_rad,
+                            upper_rad,
+                        },
+                    axis: steer_axis,
+                    ..
+                }) = model.links[knuckle].joint.clone()
+                else {
+                    continue;
+                };
+                let limits = [lower_rad, upper_rad];
+                if steering == SteeringJoints::Servo && i == knuckle {
+                    steer[w] = Some((SteerHandle::Servo { joint: joint_ref }, limits));
+                } else if steering == SteeringJoints::Kinematic && i == wheel.link {
+                    steer[w] = Some((
+                        SteerHandle::Kinematic {
+                            joint: joint_ref,
+                            solved: joints.len() - 1,
+                            knuckle_in_body: layout.link_in_body[knuckle],
+                            steer_axis,
+                            spin_origin: joint.origin,
+                            align,
+                        },
+                        limits,
+                    ));
                 }
             }
         }
@@ -407,6 +696,14 @@ impl VehicleWorld {
             tyres: vec![TransientSlip::default(); model.wheels.len()],
             dt_s,
             settings,
+            steer,
+            steer_applied_rad: vec![0.0; model.wheels.len()],
+            axle_at_zero_steer_cs: model
+                .wheels
+                .iter()
+                .map(|w| to_glam(&(model.links[w.link].pose_cs.rotation * w.axle_ls.into_inner())))
+                .collect(),
+            normal: surface.normal(),
         };
         out.set_forward_speed(model, initial_speed_mps);
         out
@@ -450,8 +747,7 @@ impl VehicleWorld {
     /// Sets every body moving forward at `speed_mps` with the wheels rolling without slip.
     fn set_forward_speed(&mut self, model: &VehicleModel, speed_mps: f64) {
         // Along the road, not along the (slightly pitched) chassis axis.
-        let heading = (self.world.bodies[self.bodies[0]].rotation() * Vector::X).with_z(0.0);
-        let v = heading.normalize_or_zero() * speed_mps;
+        let v = self.heading() * speed_mps;
         for (b, h) in self.bodies.iter().enumerate() {
             let rb = &mut self.world.bodies[*h];
             rb.set_linvel(v, true);
@@ -519,29 +815,141 @@ impl VehicleWorld {
         self.link_body[model.links[link].parent.unwrap_or(0)]
     }
 
-    /// Road distance (world x) of a wheel's nominal contact point, m.
-    pub fn wheel_contact_x_m(&self, model: &VehicleModel, wheel: usize) -> f64 {
+    /// World position (x, y) of a wheel's nominal contact point, m.
+    pub fn wheel_contact_xy_m(&self, model: &VehicleModel, wheel: usize) -> [f64; 2] {
         let f = self.wheel_frame(model, wheel);
-        (f.centre + f.down() * model.wheels[wheel].radius_m).x
+        let p = f.centre + f.down(self.normal) * model.wheels[wheel].radius_m;
+        [p.x, p.y]
     }
 
     /// Measures a wheel.
     pub fn wheel_state(&self, model: &VehicleModel, wheel: usize) -> WheelState {
         let f = self.wheel_frame(model, wheel);
-        let heading = f.axle.cross(Vector::Z).normalize_or_zero();
+        let heading = f.axle.cross(self.normal).normalize_or_zero();
         WheelState {
             omega_w_radps: f.omega_w,
             centre_vx_mps: f.centre_vel.dot(heading),
         }
     }
 
+    /// `v` without its component along the road normal.
+    fn in_road_plane(&self, v: Vector) -> Vector {
+        v - self.normal * v.dot(self.normal)
+    }
+
+    /// The heading: the chassis x axis in the road plane (unit).
+    fn heading(&self) -> Vector {
+        let x = self.world.bodies[self.bodies[0]].rotation() * Vector::X;
+        self.in_road_plane(x).normalize_or_zero()
+    }
+
     /// Chassis forward speed (COG velocity along the chassis x axis in the road plane), m/s.
     pub fn forward_speed_mps(&self, model: &VehicleModel) -> f64 {
-        let chassis = &self.world.bodies[self.bodies[0]];
-        let heading = (chassis.rotation() * Vector::X)
-            .with_z(0.0)
-            .normalize_or_zero();
-        self.cog_velocity(model).dot(heading)
+        self.cog_velocity(model).dot(self.heading())
+    }
+
+    /// The chassis motion in the road's terms.
+    pub fn chassis_motion(&self, model: &VehicleModel) -> ChassisMotion {
+        let rb = &self.world.bodies[self.bodies[0]];
+        let rot = rb.rotation();
+        let (x, y, z) = (*rot * Vector::X, *rot * Vector::Y, *rot * Vector::Z);
+        let heading = self.heading();
+        let lateral = self.normal.cross(heading);
+        let v = self.cog_velocity(model);
+        let cog = self.cog_ws(model);
+        ChassisMotion {
+            cog_ws: [cog.x, cog.y, cog.z],
+            cog_velocity_ws: [v.x, v.y, v.z],
+            yaw_rad: x.y.atan2(x.x),
+            roll_rad: y.z.atan2(z.z),
+            pitch_rad: self.pitch_rad(),
+            yaw_rate_radps: rb.angvel().dot(self.normal),
+            vx_mps: v.dot(heading),
+            vy_mps: v.dot(lateral),
+        }
+    }
+
+    /// Chassis roll relative to the road plane (about the heading), rad, positive left side up.
+    pub fn roll_to_road_rad(&self) -> f64 {
+        let rot = self.world.bodies[self.bodies[0]].rotation();
+        let (y, z) = (*rot * Vector::Y, *rot * Vector::Z);
+        y.dot(self.normal).atan2(z.dot(self.normal))
+    }
+
+    /// Road-wheel angle of a wheel measured from the body poses: the rotation of its spin axis
+    /// about the chassis z axis from its zero-steer direction, rad, positive to the left.
+    pub fn steer_angle_rad(&self, model: &VehicleModel, wheel: usize) -> f64 {
+        let chassis = self.world.bodies[self.bodies[0]].rotation();
+        let f = self.wheel_frame(model, wheel);
+        let now = chassis.inverse() * f.axle;
+        let zero = self.axle_at_zero_steer_cs[wheel];
+        zero.cross(now).z.atan2(zero.dot(now))
+    }
+
+    /// Whether a wheel can be steered in this scene.
+    pub fn is_steerable(&self, wheel: usize) -> bool {
+        self.steer.get(wheel).is_some_and(Option::is_some)
+    }
+
+    /// Sets each steerable wheel's joint to its commanded road-wheel angle (clamped to the
+    /// steer joint's limits); a joint whose angle did not change is not touched.
+    fn apply_steer(&mut self, steer_rad: &[f64]) {
+        for (w, target) in steer_rad.iter().enumerate() {
+            let Some(Some((handle, [lower, upper]))) = self.steer.get(w).copied() else {
+                continue;
+            };
+            let angle = target.clamp(lower, upper);
+            if angle == self.steer_applied_rad[w] || !angle.is_finite() {
+                continue;
+            }
+            self.steer_applied_rad[w] = angle;
+            let (joint, frame1, servo) = match handle {
+                SteerHandle::Kinematic {
+                    joint,
+                    solved,
+                    knuckle_in_body,
+                    steer_axis,
+                    spin_origin,
+                    align,
+                } => {
+                    let turned = knuckle_in_body
+                        * nalgebra::UnitQuaternion::from_axis_angle(&steer_axis, angle)
+                        * spin_origin;
+                    let origin = pose_of(&turned);
+                    self.joints[solved].origin_in_parent = origin;
+                    let mut frame = origin;
+                    frame.rotation *= align;
+                    (joint, Some(frame), false)
+                }
+                SteerHandle::Servo { joint } => (joint, None, true),
+            };
+            let (k, c) = (
+                self.settings.steer_stiffness_nm_per_rad,
+                self.settings.steer_damping_nms_per_rad,
+            );
+            let edit = |data: &mut GenericJoint| {
+                if let Some(frame) = frame1 {
+                    data.set_local_frame1(frame);
+                }
+                if servo {
+                    data.set_motor_position(JointAxis::AngX, angle, k, c);
+                }
+            };
+            match joint {
+                JointRef::Impulse(h) => {
+                    if let Some(j) = self.world.impulse_joints.get_mut(h, true) {
+                        edit(&mut j.data);
+                    }
+                }
+                JointRef::Multibody(h) => {
+                    if let Some((mb, id)) = self.world.multibody_joints.get_mut(h)
+                        && let Some(link) = mb.link_mut(id)
+                    {
+                        edit(&mut link.joint.data);
+                    }
+                }
+            }
+        }
     }
 
     /// World position of body `i`'s centre of mass.
@@ -583,15 +991,17 @@ impl VehicleWorld {
         (-x.z).atan2(x.with_z(0.0).length())
     }
 
-    /// Advances one control period. `wheel_torque_nm[i]` is G_i T_m,i for wheel i (0 if
-    /// undriven) and `mu[i]` the road friction under it. Returns the contacts of the step.
+    /// Advances one control period with `actuation`; `mu[i]` is the road friction under wheel
+    /// i. Writes the contacts of the step.
     pub fn step(
         &mut self,
         model: &VehicleModel,
-        wheel_torque_nm: &[f64],
+        actuation: &Actuation,
         mu: &[f64],
         contacts: &mut [WheelContact],
     ) {
+        self.apply_steer(&actuation.steer_rad);
+        let wheel_torque_nm = &actuation.wheel_torque_nm;
         let sub_dt = self.world.integration_parameters.dt;
         for _ in 0..self.settings.substeps.max(1) {
             for b in &self.bodies {
@@ -603,6 +1013,7 @@ impl VehicleWorld {
                 contacts[i] = self.apply_wheel(model, i, wheel_torque_nm[i], mu[i], sub_dt);
             }
             self.apply_drag(model);
+            self.apply_gyroscopic(model);
             self.world.step();
         }
     }
@@ -617,7 +1028,7 @@ impl VehicleWorld {
     ) -> WheelContact {
         let w = &model.wheels[i];
         let f = self.wheel_frame(model, i);
-        let down = f.down();
+        let down = f.down(self.normal);
         let ground = &self.world.colliders[self.ground];
         let hit = ground.shape().cast_ray_and_get_normal(
             ground.position(),
@@ -628,6 +1039,7 @@ impl VehicleWorld {
         let mut contact = WheelContact {
             mu,
             contact_x_ws_m: f.centre.x,
+            contact_y_ws_m: f.centre.y,
             ..WheelContact::default()
         };
         let body = self.link_body[w.link];
@@ -653,6 +1065,7 @@ impl VehicleWorld {
             contact.fz_n = fz;
             contact.forces = forces;
             contact.contact_x_ws_m = point.x;
+            contact.contact_y_ws_m = point.y;
         } else {
             // Airborne: the contact patch relaxes.
             self.tyres[i].step(
@@ -674,9 +1087,33 @@ impl VehicleWorld {
         contact
     }
 
+    /// The gyroscopic term of Euler's equations for each wheel body, −ω × (I ω) with the world
+    /// inertia I about its centre of mass (rapier integrates I ω̇ = τ for these bodies), as an
+    /// external torque on its carrier evaluated at the start of the step (the joint passes
+    /// it on; on the slow carrier an explicit torque has no step bias to speak of). In a
+    /// steady turn it is constant and exact.
+    fn apply_gyroscopic(&mut self, model: &VehicleModel) {
+        if self.settings.joints == JointFormulation::Multibody {
+            return;
+        }
+        for (i, w) in model.wheels.iter().enumerate() {
+            let b = self.link_body[w.link];
+            let c = self.carrier_body(model, i);
+            let f = self.wheel_frame(model, i);
+            // The wheel's angular velocity as the joint defines it: the carrier's plus the
+            // spin about the axle. The body's own ω lags the turning axle by ω_w r dt, which
+            // would enter as a yaw moment of first order in the step.
+            let omega = self.world.bodies[self.bodies[c]].angvel() + f.axle * f.omega_w;
+            let rot = Matrix::from_quat(*self.world.bodies[self.bodies[b]].rotation());
+            let inertia = rot * self.props[b].inertia_ls * rot.transpose();
+            let torque = -omega.cross(inertia * omega);
+            self.world.bodies[self.bodies[c]].add_torque(torque, false);
+        }
+    }
+
     /// Aerodynamic drag of eq. (9), at the combined COG, against the horizontal velocity.
     fn apply_drag(&mut self, model: &VehicleModel) {
-        let v = self.cog_velocity(model).with_z(0.0);
+        let v = self.in_road_plane(self.cog_velocity(model));
         let speed = v.length();
         if speed <= 0.0 {
             return;
@@ -734,6 +1171,34 @@ impl VehicleWorld {
     }
 }
 
+/// The chassis pose at the start: the flat-road equilibrium pose, moved so that the COG is over
+/// the start position, turned to the start heading and tilted onto the road plane. Without a
+/// start pose on a flat road, the equilibrium pose itself (chassis frame over the origin).
+fn start_pose(model: &VehicleModel, start: Option<StartPose>, surface: &Surface) -> Isometry3<f64> {
+    let flat = equilibrium_pose(model);
+    let cog = flat * nalgebra::Point3::from(model.cog_cs());
+    let start = match start {
+        None if *surface == Surface::default() => return flat,
+        None => StartPose {
+            x_m: cog.x,
+            y_m: cog.y,
+            yaw_rad: 0.0,
+        },
+        Some(s) => s,
+    };
+    let normal = surface.normal();
+    let tilt = nalgebra::UnitQuaternion::rotation_between(
+        &Vector3::z(),
+        &Vector3::new(normal.x, normal.y, normal.z),
+    )
+    .unwrap_or_else(nalgebra::UnitQuaternion::identity);
+    let yaw = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), start.yaw_rad);
+    let to_origin = Isometry3::translation(-cog.x, -cog.y, 0.0);
+    let place =
+        Isometry3::translation(start.x_m, start.y_m, surface.height_m(start.x_m, start.y_m));
+    place * Isometry3::from_parts(nalgebra::Translation3::identity(), tilt * yaw) * to_origin * flat
+}
+
 /// Chassis pose with every tyre at its static deflection Z_i / k_i: height, pitch and roll
 /// fitted to the wheel-centre heights (exact for three wheels).
 fn equilibrium_pose(model: &VehicleModel) -> Isometry3<f64> {
@@ -769,14 +1234,14 @@ fn equilibrium_pose(model: &VehicleModel) -> Isometry3<f64> {
 pub fn settled_wheel_loads_n(model: &VehicleModel, dt_s: f64, seconds: f64, mu: f64) -> Vec<f64> {
     let n = model.wheels.len();
     let mut world = VehicleWorld::new(model, dt_s, PhysicsSettings::default(), 0.0);
-    let torque = vec![0.0; n];
+    let actuation = Actuation::zero(n);
     let mus = vec![mu; n];
     let mut contacts = vec![WheelContact::default(); n];
     let steps = (seconds / dt_s).round().max(4.0) as usize;
     let averaged_from = steps - steps / 4;
     let mut sum = vec![0.0; n];
     for k in 0..steps {
-        world.step(model, &torque, &mus, &mut contacts);
+        world.step(model, &actuation, &mus, &mut contacts);
         if k >= averaged_from {
             for (s, c) in sum.iter_mut().zip(&contacts) {
                 *s += c.fz_n;

@@ -17,7 +17,7 @@ use crate::params::{AeroParams, VehicleParams};
 pub enum JointKind {
     /// A wheel's spin joint (free rotation, driven by the motor torque).
     Spin,
-    /// A steering joint, held at the commanded angle (0 for now) within its limits (rad).
+    /// A steering joint, held at the commanded road-wheel angle within its limits (rad).
     Steer {
         /// Lower limit, rad.
         lower_rad: f64,
@@ -117,6 +117,21 @@ impl WheelModel {
     pub fn equivalent_inertia_kgm2(&self) -> f64 {
         self.spin_inertia_kgm2() / self.gear_ratio.powi(2)
     }
+}
+
+/// Axle positions and tracks (see [`VehicleModel::axle_geometry`]), m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxleGeometry {
+    /// Front axle to rear axle, L.
+    pub wheelbase_m: f64,
+    /// COG to the front axle, l_f.
+    pub cog_to_front_axle_m: f64,
+    /// COG to the rear axle, l_r.
+    pub cog_to_rear_axle_m: f64,
+    /// Lateral spread of the front wheels.
+    pub front_track_m: f64,
+    /// Lateral spread of the rear wheels.
+    pub rear_track_m: f64,
 }
 
 /// The compiled vehicle.
@@ -293,6 +308,57 @@ impl VehicleModel {
             }
         }
         vec![force_n / self.wheels.len() as f64; self.wheels.len()]
+    }
+
+    /// Axle geometry for lateral studies: the front axle is the mean x of the wheels ahead of
+    /// the COG, the rear axle that of the wheels behind it (a wheel exactly at the COG counts as
+    /// rear); each track is the lateral spread of its axle's wheels (0 for a single wheel).
+    pub fn axle_geometry(&self) -> AxleGeometry {
+        let cog_x = self.cog_cs().x;
+        let axle = |front: bool| {
+            let ws: Vec<&WheelModel> = self
+                .wheels
+                .iter()
+                .filter(|w| (w.centre_cs.x > cog_x) == front)
+                .collect();
+            let n = ws.len().max(1) as f64;
+            let x = ws.iter().map(|w| w.centre_cs.x).sum::<f64>() / n;
+            let y_max = ws
+                .iter()
+                .map(|w| w.centre_cs.y)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let y_min = ws
+                .iter()
+                .map(|w| w.centre_cs.y)
+                .fold(f64::INFINITY, f64::min);
+            let track = if ws.is_empty() { 0.0 } else { y_max - y_min };
+            (x, track)
+        };
+        let (front_x, front_track_m) = axle(true);
+        let (rear_x, rear_track_m) = axle(false);
+        AxleGeometry {
+            wheelbase_m: front_x - rear_x,
+            cog_to_front_axle_m: front_x - cog_x,
+            cog_to_rear_axle_m: cog_x - rear_x,
+            front_track_m,
+            rear_track_m,
+        }
+    }
+
+    /// Mass properties of the whole vehicle (all links, joints at zero) in the chassis frame.
+    pub fn mass_props_cs(&self) -> MassProps {
+        let parts: Vec<MassProps> = self
+            .links
+            .iter()
+            .map(|l| l.mass_props().transformed(&l.pose_cs))
+            .collect();
+        MassProps::combined(&parts)
+    }
+
+    /// Yaw moment of inertia I_z about the vertical axis through the COG, kg m² (links only:
+    /// the rotors spin about the axles and add nothing about z).
+    pub fn yaw_inertia_kgm2(&self) -> f64 {
+        self.mass_props_cs().inertia_kgm2[(2, 2)]
     }
 
     /// The driven wheels (those with a motor), in paper order.

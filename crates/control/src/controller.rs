@@ -1,15 +1,14 @@
 //! Controllers the runner calls every control period. Each turns an [`Observation`] into a
 //! torque and flux-current command per motor: `coast`, a PI speed controller, and the paper's
-//! energy management ([`crate::ems`]).
-
-use std::path::Path;
+//! energy management ([`crate::ems_controller`]).
 
 use serde::{Deserialize, Serialize};
 
 use evsim_vehicle::VehicleModel;
 
-use crate::ems::{EmsConfig, EmsController};
-use crate::error::SimError;
+use crate::ems_controller::{EmsConfig, EmsController};
+use crate::observation::{MotorCommand, Observation};
+use evsim_vehicle::FieldError;
 
 fn default_kp() -> f64 {
     200.0
@@ -42,9 +41,9 @@ pub enum ControllerConfig {
 
 impl ControllerConfig {
     /// Checks the gains.
-    pub fn validate(&self, file: &Path) -> Result<(), SimError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if let Self::Ems(ems) = self {
-            return ems.validate(file, None);
+            return ems.validate(None);
         }
         if let Self::SpeedPi {
             kp_nm_per_mps,
@@ -56,54 +55,12 @@ impl ControllerConfig {
                 ("controller.ki_nm_per_m", ki_nm_per_m),
             ] {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(SimError::invalid(
-                        file,
-                        field,
-                        v,
-                        "must be a finite number >= 0",
-                    ));
+                    return Err(FieldError::new(field, v, "must be a finite number >= 0"));
                 }
             }
         }
         Ok(())
     }
-}
-
-/// What a controller may measure at the start of a control period.
-#[derive(Debug, Clone, Copy)]
-pub struct Observation<'a> {
-    /// Time, s.
-    pub t_s: f64,
-    /// Control period, s.
-    pub dt_s: f64,
-    /// Reference speed, m/s.
-    pub v_ref_mps: f64,
-    /// Body speed v_x, m/s.
-    pub vx_mps: f64,
-    /// Body acceleration (accelerometer), m/s².
-    pub ax_mps2: f64,
-    /// Motor speeds ω_m,i, rad/s, for the driven wheels in order.
-    pub omega_m_radps: &'a [f64],
-    /// Gear ratios G_i of the driven wheels.
-    pub gear_ratio: &'a [f64],
-    /// Motor torques applied in the last period, N m.
-    pub motor_torque_nm: &'a [f64],
-    /// Vertical loads Z_i of the driven wheels from the simulator's contacts, N (ideal source).
-    pub wheel_load_n: &'a [f64],
-    /// Driving stiffness D_s,i: the tyre model's slope at zero slip at the current friction
-    /// (ideal source).
-    pub driving_stiffness: &'a [f64],
-}
-
-/// One motor's command.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct MotorCommand {
-    /// Motor torque T_m,i, N m.
-    pub torque_nm: f64,
-    /// Flux-current command I_od,i, A.
-    pub i_od_a: f64,
-    /// Torque distribution ratio k_i (share of the total wheel-side torque T_a).
-    pub k: f64,
 }
 
 /// A running controller with its state.
@@ -124,14 +81,12 @@ pub enum Controller {
 }
 
 impl Controller {
-    /// A fresh controller for `model` at control period `dt_s`; `file` names the scenario in
-    /// errors.
+    /// A fresh controller for `model` at control period `dt_s`.
     pub fn new(
         config: &ControllerConfig,
         model: &VehicleModel,
         dt_s: f64,
-        file: &Path,
-    ) -> Result<Self, SimError> {
+    ) -> Result<Self, FieldError> {
         Ok(match config {
             ControllerConfig::Coast => Self::Coast,
             ControllerConfig::SpeedPi {
@@ -143,7 +98,7 @@ impl Controller {
                 integral_m: 0.0,
             },
             ControllerConfig::Ems(ems) => {
-                Self::Ems(Box::new(EmsController::new(ems, model, dt_s, file)?))
+                Self::Ems(Box::new(EmsController::new(ems, model, dt_s)?))
             }
         })
     }

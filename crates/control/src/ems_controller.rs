@@ -1,8 +1,6 @@
 //! The paper's controllers in the runner: Methods 1–4 (Table III), Strategies S1–S4 (Table IV)
 //! and user-built combinations, as thin state around the pure functions of `evsim-ems`.
 
-use std::path::Path;
-
 use evsim_ems::inner::{Distribution, Drive, FluxRule, RatioRule, WheelInput, distribute_into};
 use evsim_ems::outer::{
     OuterGains, OuterLoop, PerWheelDobLoop, aggregate_speed, distribute_torque,
@@ -11,8 +9,8 @@ use evsim_tyre::slip_ratio;
 use evsim_vehicle::VehicleModel;
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{MotorCommand, Observation};
-use crate::error::SimError;
+use crate::observation::{MotorCommand, Observation};
+use evsim_vehicle::FieldError;
 
 /// The methods of Test 1 (Table III).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,17 +145,16 @@ pub struct EmsRules {
 
 impl EmsConfig {
     /// The rules, with explicit fields overriding the method's or strategy's.
-    pub fn rules(&self, file: &Path) -> Result<EmsRules, SimError> {
+    pub fn rules(&self) -> Result<EmsRules, FieldError> {
         use FluxConfig::{LossMinimising as Lm, Practical as Pf, Zero};
         use RatioName::{Equal, PowerMinimising as Pm, Practical as Pr};
         use RatiosConfig::{Fixed, Named};
         let base: Option<(RatiosConfig, FluxConfig, SpeedLoop)> = match (self.method, self.strategy)
         {
-            (Some(_), Some(_)) => {
-                return Err(SimError::invalid(
-                    file,
+            (Some(m), Some(st)) => {
+                return Err(FieldError::new(
                     "controller.method",
-                    "",
+                    format!("{m:?} with strategy {st:?}"),
                     "give a method or a strategy, not both",
                 ));
             }
@@ -179,8 +176,7 @@ impl EmsConfig {
             (None, None) => None,
         };
         let missing = |what: &str| {
-            SimError::invalid(
-                file,
+            FieldError::new(
                 format!("controller.{what}"),
                 "missing",
                 "give a method, a strategy, or all of ratios, flux and speed_loop",
@@ -204,22 +200,20 @@ impl EmsConfig {
     }
 
     /// Checks the configuration against a vehicle with `motors` driven wheels.
-    pub fn validate(&self, file: &Path, motors: Option<usize>) -> Result<(), SimError> {
+    pub fn validate(&self, motors: Option<usize>) -> Result<(), FieldError> {
         self.gains.validate().map_err(|e| {
-            SimError::invalid(
-                file,
+            FieldError::new(
                 "controller.gains",
                 format!("{:?}", self.gains),
                 e.to_string(),
             )
         })?;
-        let rules = self.rules(file)?;
+        let rules = self.rules()?;
         if let RatiosConfig::Fixed(k) = &rules.ratios {
             if let Some(n) = motors
                 && k.len() != n
             {
-                return Err(SimError::invalid(
-                    file,
+                return Err(FieldError::new(
                     "controller.ratios",
                     format!("{k:?}"),
                     format!(
@@ -228,8 +222,7 @@ impl EmsConfig {
                 ));
             }
             if let Some(bad) = k.iter().find(|k| !(0.0..=1.0).contains(*k)) {
-                return Err(SimError::invalid(
-                    file,
+                return Err(FieldError::new(
                     "controller.ratios",
                     bad,
                     "each ratio must lie in [0, 1]",
@@ -341,16 +334,10 @@ const PARK_DAMPING_NMS_PER_RAD: f64 = 50.0;
 
 impl EmsController {
     /// Builds the controller for `model` at control period `dt_s`.
-    pub fn new(
-        config: &EmsConfig,
-        model: &VehicleModel,
-        dt_s: f64,
-        file: &Path,
-    ) -> Result<Self, SimError> {
+    pub fn new(config: &EmsConfig, model: &VehicleModel, dt_s: f64) -> Result<Self, FieldError> {
         let driven: Vec<_> = model.driven_wheels().collect();
         if driven.is_empty() {
-            return Err(SimError::invalid(
-                file,
+            return Err(FieldError::new(
                 "controller.kind",
                 "\"ems\"",
                 format!(
@@ -359,15 +346,14 @@ impl EmsController {
                 ),
             ));
         }
-        config.validate(file, Some(driven.len()))?;
-        let rules = config.rules(file)?;
+        config.validate(Some(driven.len()))?;
+        let rules = config.rules()?;
         let n = driven.len();
         let drives = Drive::of_vehicle(model);
         let gear: Vec<f64> = drives.iter().map(|d| d.gear_ratio).collect();
         // The paper has one wheel radius; with several, the mean of the driven wheels.
         let radius_m = model.mean_driven_radius_m();
-        let ems_err =
-            |e: evsim_ems::EmsError| SimError::invalid(file, "controller", "", e.to_string());
+        let ems_err = |e: evsim_ems::EmsError| FieldError::new("controller", "", e.to_string());
         let body_loop = rules.speed_loop == SpeedLoop::Body;
         let speed_loop = match rules.speed_loop {
             SpeedLoop::Body => {
@@ -587,7 +573,7 @@ mod tests {
             Ok(c) => c,
             Err(e) => panic!("{e}"),
         };
-        match config.rules(Path::new("t.toml")) {
+        match config.rules() {
             Ok(r) => r,
             Err(e) => panic!("{e}"),
         }
