@@ -317,10 +317,10 @@ fn run_command(command: Command) -> Result<(), AppError> {
             quiet,
         } => run_scenario(&scenario, &out, &overrides, quiet).map(|summary| {
             println!(
-                "{}: {:.2} Wh over {:.1} m in {:.1} s (real-time factor {:.0}); wrote {}",
+                "{}: {:.2} Wh over {:.1} m along the path in {:.1} s (real-time factor {:.0}); wrote {}",
                 summary.scenario,
                 summary.energy_wh,
-                summary.distance_m,
+                summary.path_distance_m,
                 summary.duration_s,
                 summary.real_time_factor,
                 out.display()

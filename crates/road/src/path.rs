@@ -23,8 +23,10 @@ const MAX_KNOT_TURN_RAD: f64 = 0.01;
 /// Most knots a path may have (about 100 MB; 1000 km of gentle road), against a typo such as
 /// `length_m = 1e12`.
 const MAX_KNOTS: usize = 2_000_000;
-/// Half-width of the arc-length window a hinted projection searches, m.
-pub const HINT_WINDOW_M: f64 = 25.0;
+/// Half-width of the arc-length window a hinted projection searches, m. A vehicle moves a few
+/// centimetres per control period, so the window only needs to follow it; a projection that
+/// lands on the window's edge moves on by up to this much per call and catches up at once.
+pub const HINT_WINDOW_M: f64 = 5.0;
 
 fn default_smoothing_half_width() -> usize {
     2
@@ -965,7 +967,7 @@ mod tests {
         assert_eq!(s.length_m(), f64::INFINITY);
         let q = s.project(0.0, -10.0, None);
         assert!(close(q.point.s_m, -11.0, 1e-12) && close(q.lateral_error_m, 1.0, 1e-12));
-        let q = s.project(2.0, 500.0, Some(480.0));
+        let q = s.project(2.0, 500.0, Some(496.0));
         assert!(close(q.point.s_m, 499.0, 1e-12) && close(q.lateral_error_m, -1.0, 1e-12));
     }
 
