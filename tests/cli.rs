@@ -95,6 +95,27 @@ fn vehicle_report_has_mass_cog_wheels_and_both_static_loads() {
         let physics = w["static_load_physics_n"].as_f64().unwrap_or(0.0);
         assert!((physics / statics - 1.0).abs() < 0.01, "{w}");
     }
+    // Lateral data by hand from the URDF: wheelbase l_f + l_r of Table A1, the front track,
+    // and I_z about the COG (x = -0.678 m) by the parallel-axis theorem: chassis 162.2 +
+    // 310·0.032097², knuckles 0.01 + 3(0.678² + 0.55²), front wheels 0.34235 + 12(0.678² +
+    // 0.55²), rear wheel 0.5275 + 10·1.039².
+    let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert!((num("wheelbase_m") - 1.717).abs() < 1e-9);
+    assert!((num("front_track_m") - 1.1).abs() < 1e-9 && num("rear_track_m") == 0.0);
+    let front = 0.678_f64.powi(2) + 0.55_f64.powi(2);
+    let iz = 162.2
+        + 310.0 * 0.032097_f64.powi(2)
+        + 2.0 * (0.01 + 3.0 * front)
+        + 2.0 * (0.34235 + 12.0 * front)
+        + 0.5275
+        + 10.0 * 1.039_f64.powi(2);
+    assert!((num("yaw_inertia_kgm2") / iz - 1.0).abs() < 1e-5, "{iz}");
+    // Cornering stiffness at the static load: μ Z B C with the preset's lateral B = 10, C = 1.3.
+    for w in &wheels {
+        let z = w["static_load_statics_n"].as_f64().unwrap_or(0.0);
+        let c = w["cornering_stiffness_n_per_rad"].as_f64().unwrap_or(0.0);
+        assert!((c / (0.8 * z * 13.0) - 1.0).abs() < 1e-9, "{w}");
+    }
     let text = evsim(&[
         "vehicle",
         repo()
@@ -336,6 +357,46 @@ fn scenario_errors() {
         "nokey",
     ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
+
+    // Steering, paths and roads.
+    let with = |extra: &str| run(&format!("{good}{extra}"));
+    assert!(with("[driver]\nkind = \"lane_keeping\"\n").status.success());
+    assert_one_line_error(
+        &with("[driver]\nkind = \"lane_keeping\"\n[physics]\nsteering = \"rigid\"\n"),
+        &["s.toml", "physics.steering", "rigid", "kinematic"],
+    );
+    assert_one_line_error(
+        &with("[driver]\nkind = \"stanley\"\ngain = -1.0\n"),
+        &["s.toml", "driver.gain", "-1"],
+    );
+    assert_one_line_error(
+        &with("[steering]\nsteering_ratio = 0.0\n"),
+        &["s.toml", "steering.steering_ratio", "0"],
+    );
+    assert_one_line_error(
+        &with("[path]\nsegments = [{ type = \"arc\", length_m = 10.0, radius_m = 0.0 }]\n"),
+        &["s.toml", "path.segments[1].radius_m", "0"],
+    );
+    assert_one_line_error(
+        &with("[surface]\ngrade_percent = 300.0\n"),
+        &["s.toml", "surface.grade_percent", "300"],
+    );
+    assert_one_line_error(
+        &run(&good.replace(
+            "mu = 0.8\n",
+            "mu = 0.8\n[[friction.windows]]\nregion = { rectangle = { min_m = [1.0, 0.0], max_m = [0.0, 1.0] } }\nmu = 0.1\n",
+        )),
+        &["s.toml", "friction.windows[1].region", "min"],
+    );
+    assert_one_line_error(
+        &with("[driver]\nkind = \"open_loop\"\nfile = \"missing.csv\"\n"),
+        &["missing.csv"],
+    );
+    write(&dir.join("steer.csv"), "time_s,steer_rad\n0,0\n1,x\n");
+    assert_one_line_error(
+        &with("[driver]\nkind = \"open_loop\"\nfile = \"steer.csv\"\n"),
+        &["steer.csv", "line 3"],
+    );
 }
 
 #[test]

@@ -123,7 +123,7 @@ pub struct SteeringSystem {
 
 impl SteeringSystem {
     /// Validates the configuration, the wheels and the control period `dt_s` (s), and starts
-    /// the actuator at zero steer. Wheel errors are named `steered_wheels[i].<field>`.
+    /// the actuator at zero steer. Wheel errors are named `steered_wheels[i].<field>` (1-based).
     pub fn new(
         config: &SteeringConfig,
         wheels: Vec<SteeredWheel>,
@@ -132,7 +132,7 @@ impl SteeringSystem {
         config.validate()?;
         check_positive("control_period_s", dt_s)?;
         for (i, w) in wheels.iter().enumerate() {
-            let field = |name: &str| format!("steered_wheels[{i}].{name}");
+            let field = |name: &str| format!("steered_wheels[{}].{name}", i + 1);
             if !w.x_from_rear_axle_m.is_finite() {
                 return Err(FieldError::new(
                     field("x_from_rear_axle_m"),
@@ -498,10 +498,10 @@ mod tests {
         assert_eq!(err(front_axle(), 0.0).field, "control_period_s");
         let mut w = front_axle();
         w[1].upper_rad = -0.7;
-        assert_eq!(err(w, 0.001).field, "steered_wheels[1].upper_rad");
+        assert_eq!(err(w, 0.001).field, "steered_wheels[2].upper_rad");
         let mut w = front_axle();
         w[0].y_m = f64::NAN;
-        assert_eq!(err(w, 0.001).field, "steered_wheels[0].y_m");
+        assert_eq!(err(w, 0.001).field, "steered_wheels[1].y_m");
         let mut w = front_axle();
         for wheel in &mut w {
             wheel.x_from_rear_axle_m = -L;

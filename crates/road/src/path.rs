@@ -92,7 +92,8 @@ pub enum SegmentConfig {
 }
 
 impl SegmentConfig {
-    /// Length and start and end curvature, checked; `field` is e.g. `segments[2]`.
+    /// Length and start and end curvature, checked; `field` is e.g. `segments[2]` (1-based, as
+    /// every list in the scenario's errors).
     fn validated(&self, field: &str) -> Result<(f64, f64, f64), FieldError> {
         let (length_m, k0, k1) = match *self {
             Self::Line { length_m } => (length_m, 0.0, 0.0),
@@ -375,7 +376,7 @@ impl Path {
         let (mut s0, mut x0, mut y0, mut heading0) = (0.0, x_m, y_m, heading_rad);
         let mut curvature_end = 0.0;
         for (i, segment) in segments.iter().enumerate() {
-            let field = format!("segments[{i}]");
+            let field = format!("segments[{}]", i + 1);
             let (length_m, k0, k1) = segment.validated(&field)?;
             let rate = (k1 - k0) / length_m;
             let spacing = MAX_KNOT_SPACING_M.min(MAX_KNOT_TURN_RAD / k0.abs().max(k1.abs()));
@@ -1067,15 +1068,15 @@ mod tests {
                 0.0,
                 &[line.clone(), arc(1.0, 0.0)]
             )),
-            "segments[1].radius_m"
+            "segments[2].radius_m"
         );
         assert_eq!(
             err(Path::from_segments(0.0, 0.0, 0.0, &[arc(-1.0, 5.0)])),
-            "segments[0].length_m"
+            "segments[1].length_m"
         );
         assert_eq!(
             err(Path::from_segments(0.0, 0.0, 0.0, &[arc(1e12, 5.0)])),
-            "segments[0].length_m"
+            "segments[1].length_m"
         );
         let clothoid = SegmentConfig::Clothoid {
             length_m: 1.0,
@@ -1084,7 +1085,7 @@ mod tests {
         };
         assert_eq!(
             err(Path::from_segments(0.0, 0.0, 0.0, &[clothoid])),
-            "segments[0].curvature_end_per_m"
+            "segments[1].curvature_end_per_m"
         );
         // Duplicates are dropped before counting.
         assert_eq!(
@@ -1108,7 +1109,7 @@ mod tests {
         };
         assert_eq!(
             err(Path::from_config(&config, None)),
-            "path.segments[0].radius_m"
+            "path.segments[1].radius_m"
         );
         let points = PathConfig {
             points_file: Some("track.csv".into()),

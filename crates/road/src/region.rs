@@ -110,7 +110,7 @@ impl Region {
                     ));
                 }
                 for (i, v) in vertices_m.iter().enumerate() {
-                    check_finite(&format!("{f}[{i}]"), *v)?;
+                    check_finite(&format!("{f}[{}]", i + 1), *v)?;
                 }
                 if polygon_area_m2(vertices_m) == 0.0 {
                     return Err(FieldError::new(
@@ -288,7 +288,7 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let err = |r: Region| match r.validate("friction.patches[1].region") {
+        let err = |r: Region| match r.validate("friction.windows[1].region") {
             Ok(()) => panic!("accepted {r:?}"),
             Err(e) => e.field,
         };
@@ -297,39 +297,39 @@ mod tests {
                 point_m: [0.0, 0.0],
                 normal: [0.0, 0.0]
             }),
-            "friction.patches[1].region.half_plane.normal"
+            "friction.windows[1].region.half_plane.normal"
         );
         assert_eq!(
             err(Region::HalfPlane {
                 point_m: [f64::NAN, 0.0],
                 normal: [0.0, 1.0]
             }),
-            "friction.patches[1].region.half_plane.point_m"
+            "friction.windows[1].region.half_plane.point_m"
         );
         assert_eq!(
             err(Region::Rectangle {
                 min_m: [0.0, 0.0],
                 max_m: [1.0, 0.0]
             }),
-            "friction.patches[1].region.rectangle.max_m"
+            "friction.windows[1].region.rectangle.max_m"
         );
         assert_eq!(
             err(Region::Polygon {
                 vertices_m: vec![[0.0, 0.0], [1.0, 0.0]]
             }),
-            "friction.patches[1].region.polygon.vertices_m"
+            "friction.windows[1].region.polygon.vertices_m"
         );
         assert_eq!(
             err(Region::Polygon {
                 vertices_m: vec![[0.0, 0.0], [1.0, f64::INFINITY], [0.0, 1.0]]
             }),
-            "friction.patches[1].region.polygon.vertices_m[1]"
+            "friction.windows[1].region.polygon.vertices_m[2]"
         );
         assert_eq!(
             err(Region::Polygon {
                 vertices_m: vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]
             }),
-            "friction.patches[1].region.polygon.vertices_m"
+            "friction.windows[1].region.polygon.vertices_m"
         );
         assert!(
             Region::Polygon {
