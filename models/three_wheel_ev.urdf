@@ -86,7 +86,7 @@
     </collision>
   </link>
 
-  <!-- Front-left: steering about z (held at 0 for longitudinal work), then the spin joint. -->
+  <!-- Front-left: steering about z (rigid at 0 without a driver, turned by one), then the spin joint. -->
   <joint name="steer_fl" type="revolute">
     <parent link="chassis"/>
     <child link="knuckle_fl"/>

@@ -63,6 +63,9 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
     let model = sim.model().clone();
     let started = Instant::now();
     let sim = run_headless(sim, Some(log), u64::MAX, |_| {})?;
+    if let Some(e) = sim.divergence() {
+        return Err(e.into());
+    }
     let wall_s = started.elapsed().as_secs_f64();
     let steps = sim.state().steps;
 

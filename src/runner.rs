@@ -57,7 +57,10 @@ pub fn run_one(
     bar.finish();
     let summary = Summary::of(&sim, &scenario.name, started.elapsed().as_secs_f64());
     summary.write(&spec.out.join("summary.json"))?;
-    Ok(summary)
+    match sim.divergence() {
+        Some(e) => Err(e.into()),
+        None => Ok(summary),
+    }
 }
 
 /// Runs every spec, in parallel across the cores (rayon), with one bar per run and an overall

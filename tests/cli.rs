@@ -400,6 +400,52 @@ fn scenario_errors() {
 }
 
 #[test]
+fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
+    // A 0.35 rad steer at 20 m/s tips the three-wheeler over.
+    let dir = scratch("rollover");
+    write(
+        &dir.join("steer.csv"),
+        "time_s,steer_rad\n0,0\n0.5,0\n0.6,0.35\n",
+    );
+    let vehicle = repo().join("models/three_wheel_ev.urdf");
+    let file = dir.join("roll.toml");
+    write(
+        &file,
+        &format!(
+            "vehicle = \"{}\"\nduration_s = 5.0\ninitial_speed_mps = 20.0\n[reference]\npoints = [[0.0, 20.0]]\n[friction]\nmu = 0.9\n[controller]\nkind = \"speed_pi\"\n[driver]\nkind = \"open_loop\"\nfile = \"steer.csv\"\n",
+            vehicle.display()
+        ),
+    );
+    let out_dir = dir.join("out");
+    let out = evsim(&[
+        "run",
+        file.to_str().unwrap_or_default(),
+        "--out",
+        out_dir.to_str().unwrap_or_default(),
+        "--quiet",
+    ]);
+    assert_one_line_error(&out, &["rollover", "roll"]);
+    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(summary["status"], "stopped", "{summary}");
+    let t_roll = summary["rollover"]["t_s"].as_f64().unwrap_or(f64::NAN);
+    let t_lift = summary["wheel_lift"]["t_s"].as_f64().unwrap_or(f64::NAN);
+    // The inner (left) front wheel lifts first, then the vehicle rolls over, well before 5 s.
+    assert_eq!(summary["wheel_lift"]["wheel"], 1);
+    assert!(t_lift > 0.5 && t_lift < t_roll && t_roll < 2.0, "{summary}");
+    assert!((summary["duration_s"].as_f64().unwrap_or(0.0) - t_roll).abs() < 1e-9);
+    // The time series ends at the step that stopped the run.
+    let series = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap_or_default();
+    let last_t: f64 = series
+        .lines()
+        .last()
+        .and_then(|l| l.split(',').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(f64::NAN);
+    assert!((last_t - t_roll).abs() < 1e-9, "{last_t} vs {t_roll}");
+}
+
+#[test]
 fn passivity_certificate_exit_codes() {
     let ok = evsim(&["passivity"]);
     assert_eq!(ok.status.code(), Some(0));
@@ -491,4 +537,31 @@ fn bench_runs_and_reports_its_measures() {
         (Some(4), Some(3))
     );
     assert!(dir.join("timeseries.csv").exists());
+}
+
+#[test]
+fn readme_documents_every_output_column_with_its_unit() {
+    use evsim_sim::output::{COLUMNS, WHEEL_COLUMNS};
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap_or_default();
+    // Rows of the column table: | `name`, `name` | unit | meaning |
+    let rows: Vec<(String, String)> = readme
+        .lines()
+        .filter(|l| l.starts_with("| `"))
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.split(" | ").collect();
+            (cells.len() >= 3).then(|| (cells[0].to_string(), cells[1].replace('–', "-")))
+        })
+        .collect();
+    let names = COLUMNS
+        .iter()
+        .map(|c| (c.name, c.unit))
+        .chain(WHEEL_COLUMNS.iter().map(|c| (c.name, c.unit)));
+    for (name, unit) in names {
+        let quoted = format!("`{name}`");
+        let row = rows.iter().find(|(names, _)| names.contains(&quoted));
+        match row {
+            Some((_, documented)) => assert_eq!(documented, unit, "unit of {name}"),
+            None => panic!("README's column table lacks {name}"),
+        }
+    }
 }

@@ -71,12 +71,18 @@ fn path_followers_converge_onto_a_straight_path_from_a_1_m_offset() {
 }
 
 #[test]
-fn path_followers_hold_a_40_m_circle() {
+fn path_followers_converge_onto_a_40_m_circle() {
     for driver in ["pure_pursuit", "stanley"] {
+        // Starting 1 m outside the circle.
         let mut sim = scenario_file(
             "circle_40m.toml",
-            &[&format!("driver.kind = \"{driver}\""), "duration_s = 25.0"],
+            &[
+                &format!("driver.kind = \"{driver}\""),
+                "duration_s = 25.0",
+                "start.lateral_offset_m = -1.0",
+            ],
         );
+        assert!((sim.state().path.lateral_error_m + 1.0).abs() < 1e-6);
         let (mut worst, mut yaw_rate, mut n) = (0.0_f64, 0.0, 0.0);
         while !sim.finished() {
             sim.step();
@@ -96,26 +102,53 @@ fn path_followers_hold_a_40_m_circle() {
 }
 
 #[test]
-fn mu_split_gives_each_wheel_the_friction_of_its_region() {
-    let mut sim = scenario_file("mu_split_braking.toml", &["duration_s = 2.0"]);
-    let (mut left, mut right) = (0, 0);
+fn friction_map_gives_each_wheel_the_friction_of_its_region() {
+    // The μ-split (y <= -0.1 icy) with a 10 m patch of μ 0.3 across the road at x in [20, 30)
+    // that every wheel crosses, the front wheels first.
+    let mut sim = scenario_file(
+        "mu_split_braking.toml",
+        &[
+            "duration_s = 3.0",
+            "friction.windows = [{ region = { half_plane = { point_m = [0.0, -0.1], normal = [0.0, -1.0] } }, mu = 0.1 }, { region = { rectangle = { min_m = [20.0, -5.0], max_m = [30.0, 5.0] } }, mu = 0.3 }]",
+        ],
+    );
+    let n = sim.model().wheels.len();
+    let mut on_patch = vec![0; n];
+    let mut entered_s = vec![f64::NAN; n];
     while !sim.finished() {
         sim.step();
-        for w in &sim.state().wheels {
-            let y = w.contact.contact_y_ws_m;
-            let expected = if y < 0.0 { 0.1 } else { 0.9 };
-            if y.abs() > 1e-3 {
-                assert_eq!(w.contact.mu, expected, "contact at y = {y}");
-                if y > 0.0 { left += 1 } else { right += 1 }
+        let t = sim.state().t_s;
+        for (i, w) in sim.state().wheels.iter().enumerate() {
+            let (x, y) = (w.contact.contact_x_ws_m, w.contact.contact_y_ws_m);
+            let expected = if (20.0..30.0).contains(&x) {
+                0.3
+            } else if y <= -0.1 {
+                0.1
+            } else {
+                0.9
+            };
+            // The μ of a step is the one under the contact point of the step before, a few
+            // centimetres back: not compared within 5 cm of a boundary.
+            if (x - 20.0).abs() > 0.05 && (x - 30.0).abs() > 0.05 && (y + 0.1).abs() > 0.05 {
+                assert_eq!(w.contact.mu, expected, "wheel {} at ({x}, {y})", i + 1);
+            }
+            if expected == 0.3 {
+                on_patch[i] += 1;
+                if entered_s[i].is_nan() {
+                    entered_s[i] = t;
+                }
             }
         }
     }
-    // Both front wheels were on their sides throughout.
-    assert!(left >= 2000 && right >= 2000, "{left} {right}");
+    // Every wheel crossed the patch (0.5 s at 20 m/s), the rear one 1.717 m / 20 m/s later.
+    assert!(on_patch.iter().all(|&k| k > 400), "{on_patch:?}");
+    let lag = entered_s[2] - entered_s[0];
+    assert!((lag - 1.717 / 20.0).abs() < 0.005, "{lag}");
 }
 
-/// The steady yaw rate and speed of a constant road-wheel angle at 10 m/s, at step `dt_s`.
-fn steady_turn(dt_s: f64) -> (f64, f64) {
+/// The steady turn radius of a constant road-wheel angle of 0.02 rad at 10 m/s, with
+/// `overrides` (step, joints).
+fn steady_turn_radius_m(overrides: &[&str]) -> f64 {
     let mut sim = simulation(
         r#"
         vehicle = "../models/three_wheel_ev.urdf"
@@ -133,32 +166,49 @@ fn steady_turn(dt_s: f64) -> (f64, f64) {
         kind = "open_loop"
         file = "data/steer_0p02.csv"
         "#,
-        &[&format!("control_period_s = {dt_s}")],
+        overrides,
     );
-    let (mut r, mut v, mut n) = (0.0, 0.0, 0.0);
+    let (mut r, mut v) = (0.0, 0.0);
     while !sim.finished() {
         sim.step();
         if sim.state().t_s > 5.0 {
             r += sim.state().chassis.yaw_rate_radps;
             v += sim.state().chassis.vx_mps.hypot(sim.state().chassis.vy_mps);
-            n += 1.0;
         }
     }
-    (r / n, v / n)
+    // The ratio of the sums is the ratio of the means.
+    v / r
 }
 
 #[test]
-fn steady_turn_radius_has_no_first_order_step_bias() {
-    let (r1, v1) = steady_turn(0.001);
-    let (r4, v4) = steady_turn(0.00025);
-    let (radius1, radius4) = (v1 / r1, v4 / r4);
-    let rel = radius1 / radius4 - 1.0;
-    eprintln!("R at 1 ms {radius1} m, at 0.25 ms {radius4} m: {rel:+e}");
-    // The bias reported before this fix was 2 v dt / L = 1.2 % at 1 ms.
+fn steady_turn_radius_has_no_step_bias_and_agrees_across_joint_models() {
+    let at_1ms = steady_turn_radius_m(&[]);
+    let at_quarter = steady_turn_radius_m(&["control_period_s = 0.00025"]);
+    let rel = at_1ms / at_quarter - 1.0;
+    eprintln!("R at 1 ms {at_1ms} m, at 0.25 ms {at_quarter} m: {rel:+e}");
+    // Before the gyroscopic term was taken from the joint kinematics: 4.3 % at 1 ms.
     assert!(
         rel.abs() < 1e-3,
         "turn radius differs by {rel} between 1 and 0.25 ms"
     );
+    // The reduced-coordinate multibody (exact joints, its own gyroscopic terms) and servo-held
+    // knuckles (a stiff but finite steering, 4 solver iterations) turn on the same circle.
+    let multibody = steady_turn_radius_m(&["physics.joints = \"multibody\""]);
+    let servo = steady_turn_radius_m(&[
+        "physics.steering = \"servo\"",
+        "physics.solver_iterations = 4",
+    ]);
+    eprintln!("R multibody {multibody} m, servo knuckles {servo} m");
+    assert!(
+        (at_1ms / multibody - 1.0).abs() < 1e-3,
+        "{at_1ms} vs {multibody}"
+    );
+    assert!(
+        (servo / multibody - 1.0).abs() < 2e-3,
+        "{servo} vs {multibody}"
+    );
+    // Near neutral steer: close to L/δ = 1.717/0.02 = 85.85 m (1.5 % more at a_y = 1.15 m/s²).
+    assert!((at_1ms / 85.85 - 1.0).abs() < 0.03, "{at_1ms}");
 }
 
 fn preset() -> VehicleModel {
@@ -247,7 +297,60 @@ fn coasting_on_a_grade_accelerates_by_g_sin_theta_m_over_m_eff() {
 }
 
 #[test]
-fn straight_runs_start_on_their_default_path() {
+fn straight_runs_keep_their_results() {
+    // Summaries of the paper's scenarios from the binary before steering existed (commit
+    // 3015ea9): Test 1 with Method 4 for 12 s, Test 2 with S3 for 60 s. The step interface
+    // moved nothing; the gyroscopic term moves these by about 1e-12.
+    let cases = [
+        (
+            "scenarios/test1.toml",
+            "duration_s = 12.0",
+            [
+                6.968313654298419,
+                34.09721195376787,
+                0.8989479172231734,
+                7.245916208954875,
+            ],
+        ),
+        (
+            "scenarios/test2.toml",
+            "duration_s = 60.0",
+            [
+                3.6637830440012955,
+                92.19497239292583,
+                0.8994610255439742,
+                3.7122382180625286,
+            ],
+        ),
+    ];
+    for (file, duration, [energy, distance, soc, battery]) in cases {
+        let s = Scenario::load(&repo().join(file), &[duration.to_string()])
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = Simulation::new(&s).unwrap_or_else(|e| panic!("{e}"));
+        while !sim.finished() {
+            sim.step();
+        }
+        let st = sim.state();
+        for (what, now, before) in [
+            ("energy", st.energy_in_j / 3600.0, energy),
+            ("distance", sim.distance_m(), distance),
+            ("soc", st.battery.soc, soc),
+            (
+                "battery energy",
+                st.battery.energy_delivered_j / 3600.0,
+                battery,
+            ),
+        ] {
+            assert!(
+                (now / before - 1.0).abs() < 1e-9,
+                "{file}: {what} {now} against {before} before"
+            );
+        }
+    }
+}
+
+#[test]
+fn straight_runs_start_with_the_chassis_frame_at_the_origin() {
     let model = Arc::new(preset());
     let s = Scenario::from_str_at(
         r#"
@@ -265,8 +368,9 @@ fn straight_runs_start_on_their_default_path() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let sim = Simulation::with_model(&s, model).unwrap_or_else(|e| panic!("{e}"));
-    let p = sim.state().path;
-    assert!(p.lateral_error_m.abs() < 1e-12 && p.heading_error_rad.abs() < 1e-6);
-    // The chassis frame is at the origin, as before steering existed: the COG is behind it.
-    assert!((sim.state().chassis.cog_ws[0] - sim.model().cog_cs().x).abs() < 1e-3);
+    // The chassis frame is at the origin, as before steering existed: the COG is 0.678 m
+    // behind it (Table A1's l_f), and the default path runs along +x through it.
+    let c = sim.state().chassis;
+    assert!((c.cog_ws[0] + 0.678).abs() < 1e-3 && c.cog_ws[1].abs() < 1e-12);
+    assert!(sim.state().path.s_m.abs() < 1e-12 && c.yaw_rad.abs() < 1e-12);
 }

@@ -358,11 +358,12 @@ impl Driver {
             ));
         }
         let periods = (delay_s / dt_s).round();
-        if periods > 1e8 {
+        // A delay line of at most a million commands (8 MB).
+        if periods > 1e6 {
             return Err(FieldError::new(
                 "driver.delay_s",
                 delay_s,
-                format!("is more than 1e8 control periods of {dt_s} s"),
+                format!("is more than 1e6 control periods of {dt_s} s"),
             ));
         }
         Ok(Driver {
@@ -408,7 +409,7 @@ impl Driver {
                 let front_x = obs.x_m + g.cog_to_front_axle_m * cos;
                 let front_y = obs.y_m + g.cog_to_front_axle_m * sin;
                 let front = self.project(path, front_x, front_y);
-                let heading_error = wrap_angle(front.point.heading_rad - obs.yaw_rad);
+                let heading_error = evsim_road::wrap_angle(front.point.heading_rad - obs.yaw_rad);
                 let cross_track =
                     (gain * front.lateral_error_m).atan2(softening_mps + obs.vx_mps.abs());
                 let yaw_damping = yaw_rate_gain_s
@@ -459,12 +460,6 @@ impl Driver {
         self.s_hint_m = Some(projection.point.s_m);
         projection
     }
-}
-
-/// `a` wrapped into (−π, π].
-fn wrap_angle(a: f64) -> f64 {
-    let w = a.rem_euclid(2.0 * PI);
-    if w > PI { w - 2.0 * PI } else { w }
 }
 
 #[cfg(test)]

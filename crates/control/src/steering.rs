@@ -190,12 +190,6 @@ impl SteeringSystem {
         })
     }
 
-    /// Starts the actuator at a given road-wheel angle (e.g. for a run that starts in a steady
-    /// turn).
-    pub fn reset(&mut self, road_wheel_rad: f64) {
-        self.road_wheel_rad = road_wheel_rad;
-    }
-
     /// One control period: from the command to the actuated centre road-wheel angle δ (rad),
     /// then each steered wheel's angle into `wheel_angles_rad` (same order as the wheels), each
     /// clamped to its joint limits. The slice should have one entry per wheel; entries past
@@ -212,17 +206,6 @@ impl SteeringSystem {
             *angle = a.clamp(wheel.lower_rad, wheel.upper_rad);
         }
         delta
-    }
-
-    /// The actuated centre road-wheel angle, rad.
-    pub fn road_wheel_angle_rad(&self) -> f64 {
-        self.road_wheel_rad
-    }
-
-    /// The wheelbase L that defines δ (R = L / tan δ), m: the steered wheels' mean distance
-    /// ahead of the rear axle (0 without steered wheels).
-    pub fn wheelbase_m(&self) -> f64 {
-        self.wheelbase_m
     }
 
     /// Advances δ by one period of δ̇ = sat_r((u − δ)/τ) with u = `target` held constant.
@@ -401,13 +384,12 @@ mod tests {
             let d = s.step(SteerCommand::RoadWheel(0.3), &mut angles);
             assert!(d <= 0.3 && d > 0.3 - 1e-15);
         }
-        // From a reset at the command, a constant command is held bit for bit.
-        let mut s = SteeringSystem::new(&config(100.0, 1.0, 0.05), front_axle(), 0.001).unwrap();
-        s.reset(0.123);
+        // Once reached, a constant command is held bit for bit.
+        let ideal = config(100.0, f64::INFINITY, 0.0);
+        let mut s = SteeringSystem::new(&ideal, front_axle(), 0.001).unwrap();
         for _ in 0..1000 {
             assert_eq!(s.step(SteerCommand::RoadWheel(0.123), &mut angles), 0.123);
         }
-        assert_eq!(s.road_wheel_angle_rad(), 0.123);
     }
 
     #[test]
@@ -429,7 +411,6 @@ mod tests {
     fn wheel_angles_follow_ackermann_and_are_clamped() {
         let ideal = config(100.0, f64::INFINITY, 0.0);
         let mut s = SteeringSystem::new(&ideal, front_axle(), 0.001).unwrap();
-        assert_eq!(s.wheelbase_m(), L);
         let mut angles = [0.0; 2];
         s.step(SteerCommand::RoadWheel(0.2), &mut angles);
         assert_eq!(angles[0], ackermann_angle_rad(0.2, &wheel(0.8), L, 100.0));

@@ -5,5 +5,5 @@
 pub mod path;
 pub mod region;
 
-pub use path::{Path, PathConfig, PathSample, Projection, SegmentConfig};
+pub use path::{Path, PathConfig, PathSample, Projection, SegmentConfig, wrap_angle};
 pub use region::Region;

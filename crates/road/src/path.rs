@@ -268,7 +268,7 @@ fn clothoid_offset(heading_rad: f64, curvature_per_m: f64, rate_per_m2: f64, u: 
 }
 
 /// `a` wrapped into (−π, π].
-fn wrap_angle(a: f64) -> f64 {
+pub fn wrap_angle(a: f64) -> f64 {
     let w = a.rem_euclid(2.0 * PI);
     if w > PI { w - 2.0 * PI } else { w }
 }

@@ -74,7 +74,7 @@ fn check_finite(field: &str, p: [f64; 2]) -> Result<(), FieldError> {
 }
 
 impl Region {
-    /// Checks the numbers; `field` is the region's dotted path, e.g. `friction.patches[0].region`.
+    /// Checks the numbers; `field` is the region's dotted path, e.g. `friction.windows[1].region`.
     pub fn validate(&self, field: &str) -> Result<(), FieldError> {
         match self {
             Self::HalfPlane { point_m, normal } => {

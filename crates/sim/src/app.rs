@@ -32,7 +32,10 @@ fn step_system(mut run: ResMut<Running>) {
 }
 
 /// Runs `sim` to its end in a headless bevy app, writing the time series if given and calling
-/// `progress(steps_done)` every `progress_every` steps.
+/// `progress(steps_done)` every `progress_every` steps. A run that stops early (it diverged or
+/// rolled over) is returned as it stopped, with its time series flushed: the caller reads
+/// [`Simulation::divergence`], writes its summary and reports the failure. An error is a
+/// failure to write the time series.
 pub fn run_headless(
     sim: Simulation,
     mut log: Option<TimeSeriesWriter>,
@@ -72,7 +75,7 @@ pub fn run_headless(
         .world_mut()
         .remove_resource::<Running>()
         .ok_or_else(|| SimError::Internal("the runner state was removed".into()))?;
-    if let Some(e) = run.error.or_else(|| run.sim.divergence()) {
+    if let Some(e) = run.error {
         return Err(e);
     }
     if let Some(log) = run.log {

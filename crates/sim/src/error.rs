@@ -46,8 +46,8 @@ pub enum SimError {
         /// Why it fails.
         reason: String,
     },
-    /// The simulation produced a non-finite value (it blew up).
-    #[error("the simulation diverged at t = {t_s} s: {what}")]
+    /// The run left physics: a non-finite value (it blew up) or a rollover.
+    #[error("the run stopped at t = {t_s} s: {what}")]
     Diverged {
         /// Simulated time, s.
         t_s: f64,

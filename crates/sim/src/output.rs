@@ -95,7 +95,7 @@ pub const COLUMNS: &[Column] = &[
     Column {
         name: "yaw_rad",
         unit: "rad",
-        value: |s| s.state().chassis.yaw_rad,
+        value: |s| s.state().yaw_rad,
     },
     Column {
         name: "yaw_rate_radps",
@@ -275,9 +275,10 @@ impl TimeSeriesWriter {
         })
     }
 
-    /// Writes a row if the simulation is at a logging instant (and always at step 0).
+    /// Writes a row if the simulation is at a logging instant (always at step 0), or has just
+    /// finished (so a run that stops early logs its last step).
     pub fn maybe_write(&mut self, sim: &Simulation) -> Result<(), SimError> {
-        if !sim.state().steps.is_multiple_of(self.every_steps) {
+        if !sim.state().steps.is_multiple_of(self.every_steps) && !sim.finished() {
             return Ok(());
         }
         let csv_err = |source| SimError::Csv {
@@ -332,6 +333,11 @@ impl From<crate::sim::Event> for EventRecord {
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
+    /// `complete`, or `stopped` when the run ended early (see `stop_reason`).
+    pub status: &'static str,
+    /// Why a stopped run ended (a rollover, a divergence), with the time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop_reason: Option<String>,
     /// Σ∫ p_in dt, Wh (the paper's energy consumption; regeneration counted negative).
     pub energy_wh: f64,
     /// Energy the battery delivered, internal loss included, Wh.
@@ -380,6 +386,12 @@ impl Summary {
         let s = &st.stats;
         Self {
             scenario: name.to_string(),
+            status: if st.diverged.is_some() {
+                "stopped"
+            } else {
+                "complete"
+            },
+            stop_reason: sim.divergence().map(|e| e.to_string()),
             energy_wh: st.energy_in_j / 3600.0,
             battery_energy_wh: st.battery.energy_delivered_j / 3600.0,
             final_soc: st.battery.soc,

@@ -60,8 +60,8 @@ pub struct Scenario {
     /// Physics settings.
     #[serde(default)]
     pub physics: PhysicsSettings,
-    /// The reference path (default: a straight line through the start along the start
-    /// heading).
+    /// The reference path (default: the world x axis when `[start]` is given; else the line
+    /// along +x through the COG of the vehicle placed with its chassis frame at the origin).
     #[serde(default)]
     pub path: Option<PathConfig>,
     /// Where on the path the vehicle starts (default: the path's start, on it, along it).
@@ -660,6 +660,17 @@ impl Scenario {
             }
         };
         positive("duration_s", duration_s)?;
+        if let Reference::AlongPath(r) = &reference
+            && r.speed_at(0.0) <= 0.0
+            && self.initial_speed_mps == 0.0
+        {
+            return Err(SimError::invalid(
+                file,
+                "reference.along_path",
+                format!("v = {} m/s at s = 0", r.speed_at(0.0)),
+                "a vehicle starting at rest would never move: give a speed > 0 at s = 0 or an initial_speed_mps",
+            ));
+        }
         let name = self.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())

@@ -7,9 +7,9 @@ use evsim_control::driver::{Driver, DriverGeometry, DriverObservation};
 use evsim_control::steering::{SteerCommand, SteeredWheel, SteeringSystem};
 use evsim_control::{Controller, MotorCommand, Observation};
 use evsim_road::Path;
+use evsim_vehicle::VehicleModel;
 use evsim_vehicle::battery::{self, BatteryState};
 use evsim_vehicle::motor::{PmsmOperatingPoint, limited_operating_point};
-use evsim_vehicle::{JointKind, VehicleModel};
 
 use crate::error::SimError;
 use crate::scenario::{FrictionMap, Reference, ResolvedScenario, RoadPoint};
@@ -126,13 +126,17 @@ pub struct RunState {
     pub battery: BatteryState,
     /// Latest body speed along the heading, m/s.
     pub vx_mps: f64,
-    /// Latest body acceleration (finite difference of `vx_mps` over the step), m/s².
+    /// Latest body acceleration: the rate of change of `vx_mps` over the step (the paper's; in
+    /// a turn it lacks the −r v_y of the COG acceleration along the heading), m/s².
     pub ax_mps2: f64,
-    /// Latest body lateral acceleration (COG acceleration along the road-plane lateral axis,
-    /// finite difference over the step), m/s².
+    /// Latest body lateral acceleration: the COG acceleration (finite difference of its world
+    /// velocity over the step) along the road-plane lateral axis, as an accelerometer at the
+    /// COG would read it without gravity, m/s².
     pub ay_mps2: f64,
     /// Latest chassis motion.
     pub chassis: ChassisMotion,
+    /// Yaw, continuous (unwrapped: a vehicle two laps round a circle is at 4π), rad.
+    pub yaw_rad: f64,
     /// Latest position relative to the path.
     pub path: PathState,
     /// Arc length at the start, m.
@@ -217,6 +221,29 @@ impl Simulation {
             Some(config) => {
                 let (wheels, steered): (Vec<usize>, Vec<SteeredWheel>) =
                     steered_wheels(&model).into_iter().unzip();
+                let cog_x = model.cog_cs().x;
+                if let Some(&i) = wheels
+                    .iter()
+                    .find(|&&i| model.wheels[i].centre_cs.x <= cog_x)
+                {
+                    return Err(SimError::invalid(
+                        file,
+                        "driver",
+                        format!("{config:?}"),
+                        format!(
+                            "wheel {} is steered but behind the COG: only front-wheel steering is modelled so far",
+                            model.wheels[i].number
+                        ),
+                    ));
+                }
+                if s.physics.longitudinal_only {
+                    return Err(SimError::invalid(
+                        file,
+                        "physics.longitudinal_only",
+                        true,
+                        "a driver steers, which the x-z lock forbids: drop one of them",
+                    ));
+                }
                 if wheels.is_empty() {
                     return Err(SimError::invalid(
                         file,
@@ -335,6 +362,7 @@ impl Simulation {
             vx_mps: world.forward_speed_mps(&model),
             ax_mps2: 0.0,
             ay_mps2: 0.0,
+            yaw_rad: chassis.yaw_rad,
             chassis,
             path: PathState::default(),
             s0_m: projection.point.s_m,
@@ -467,15 +495,18 @@ impl Simulation {
         let prev = self.state.chassis;
         let now = self.world.chassis_motion(&self.model);
         if dt > 0.0 {
-            let (sin, cos) = now.yaw_rad.sin_cos();
-            let dvx = now.cog_velocity_ws[0] - prev.cog_velocity_ws[0];
-            let dvy = now.cog_velocity_ws[1] - prev.cog_velocity_ws[1];
-            self.state.ay_mps2 = (-sin * dvx + cos * dvy) / dt;
+            let dv: f64 = (0..3)
+                .map(|k| {
+                    (now.cog_velocity_ws[k] - prev.cog_velocity_ws[k]) * now.lateral_axis_ws[k]
+                })
+                .sum();
+            self.state.ay_mps2 = dv / dt;
         }
+        self.state.yaw_rad += evsim_road::wrap_angle(now.yaw_rad - prev.yaw_rad);
         self.state.chassis = now;
         let hint = (self.state.steps > 0).then_some(self.state.path.s_m);
         let p = self.path.project(now.cog_ws[0], now.cog_ws[1], hint);
-        let heading_error = wrap_angle(now.yaw_rad - p.point.heading_rad);
+        let heading_error = evsim_road::wrap_angle(now.yaw_rad - p.point.heading_rad);
         self.state.path = PathState {
             s_m: p.point.s_m,
             lateral_error_m: p.lateral_error_m,
@@ -580,7 +611,10 @@ impl Simulation {
 
         let vx = self.world.forward_speed_mps(&self.model);
         if !vx.is_finite() || !st.energy_in_j.is_finite() {
-            st.diverged = Some(format!("body speed {vx} m/s, energy {} J", st.energy_in_j));
+            st.diverged = Some(format!(
+                "diverged: body speed {vx} m/s, energy {} J",
+                st.energy_in_j
+            ));
         }
         st.ax_mps2 = (vx - st.vx_mps) / dt;
         st.vx_mps = vx;
@@ -658,18 +692,37 @@ impl Simulation {
                 });
             any && all
         };
+        let airborne = st
+            .wheels
+            .iter()
+            .all(|s| s.unloaded_s >= ROLLOVER_SIDE_LIFT_S);
+        let reason = if airborne {
+            Some(format!(
+                "airborne: every wheel off the ground for {ROLLOVER_SIDE_LIFT_S} s"
+            ))
+        } else if roll.abs() > ROLLOVER_ROLL_RAD {
+            Some(format!(
+                "rollover: roll {:.1}° relative to the road (limit {:.0}°)",
+                roll.to_degrees(),
+                ROLLOVER_ROLL_RAD.to_degrees()
+            ))
+        } else if side_off(true) || side_off(false) {
+            Some(format!(
+                "rollover: the {} wheels off the ground for {ROLLOVER_SIDE_LIFT_S} s (roll {:.1}°)",
+                if side_off(true) { "left" } else { "right" },
+                roll.to_degrees()
+            ))
+        } else {
+            None
+        };
         if st.events.rollover.is_none()
-            && (roll.abs() > ROLLOVER_ROLL_RAD || side_off(true) || side_off(false))
+            && let Some(reason) = reason
         {
             st.events.rollover = Some(Event {
                 t_s: st.t_s,
                 wheel: None,
             });
-            st.diverged = Some(format!(
-                "rollover: roll {:.1}° relative to the road (limit {:.0}°, or one side's wheels off the ground for {ROLLOVER_SIDE_LIFT_S} s)",
-                roll.to_degrees(),
-                ROLLOVER_ROLL_RAD.to_degrees()
-            ));
+            st.diverged = Some(reason);
         }
     }
 }
@@ -684,23 +737,14 @@ fn steered_wheels(model: &VehicleModel) -> Vec<(usize, SteeredWheel)> {
         .iter()
         .enumerate()
         .filter_map(|(i, w)| {
-            let knuckle = model.links[w.link].parent?;
-            let joint = model.links[knuckle].joint.as_ref()?;
-            let JointKind::Steer {
-                lower_rad,
-                upper_rad,
-            } = joint.kind
-            else {
-                return None;
-            };
-            w.steer_joint.as_ref()?;
+            let sj = model.steer_joint(i)?;
             Some((
                 i,
                 SteeredWheel {
                     x_from_rear_axle_m: w.centre_cs.x - rear_x,
                     y_m: w.centre_cs.y,
-                    lower_rad,
-                    upper_rad,
+                    lower_rad: sj.lower_rad,
+                    upper_rad: sj.upper_rad,
                 },
             ))
         })
@@ -719,27 +763,5 @@ fn driver_geometry(model: &VehicleModel, steered: &[SteeredWheel]) -> DriverGeom
         cog_to_front_axle_m: g.cog_to_front_axle_m,
         cog_to_rear_axle_m: g.cog_to_rear_axle_m,
         max_road_wheel_angle_rad: max,
-    }
-}
-
-/// An angle wrapped to (−π, π].
-pub fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let w = a.rem_euclid(TAU);
-    if w > PI { w - TAU } else { w }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn angles_wrap_into_the_half_open_interval() {
-        use std::f64::consts::PI;
-        assert_eq!(wrap_angle(0.0), 0.0);
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(-0.5) + 0.5).abs() < 1e-15);
-        assert!((wrap_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-12);
     }
 }

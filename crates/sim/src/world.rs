@@ -5,10 +5,13 @@
 
 use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
 use evsim_vehicle::error::check_non_negative;
-use evsim_vehicle::{FieldError, JointKind, JointModel, MassProps, VehicleModel};
+use evsim_vehicle::{FieldError, JointKind, MassProps, SteerJoint, VehicleModel};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rapier3d_f64::parry::query::Ray;
 use rapier3d_f64::prelude::*;
+
+/// Half-extent of the road box in x and y, m: 1000 km each way from the origin.
+const ROAD_HALF_EXTENT_M: f64 = 1.0e6;
 
 /// nalgebra → glam vector.
 pub fn to_glam(v: &Vector3<f64>) -> Vector {
@@ -261,9 +264,17 @@ impl Surface {
         (x_m * self.grade_percent + y_m * self.cross_slope_percent) / 100.0
     }
 
-    /// The rotation taking the flat road (normal +z) onto this plane, by the shortest arc.
-    fn rotation(&self) -> Rotation {
-        Rotation::from_rotation_arc(Vector::Z, self.normal())
+    /// The orientation of a frame lying in the plane (z along the normal) whose x axis is
+    /// seen from above at heading `yaw_rad`.
+    fn orientation(&self, yaw_rad: f64) -> nalgebra::UnitQuaternion<f64> {
+        let n = self.normal();
+        let n = Vector3::new(n.x, n.y, n.z);
+        let (sin, cos) = yaw_rad.sin_cos();
+        let x = Vector3::new(cos, sin, -(n.x * cos + n.y * sin) / n.z).normalize();
+        let y = n.cross(&x);
+        nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+            Matrix3::from_columns(&[x, y, n]),
+        ))
     }
 }
 
@@ -315,6 +326,8 @@ pub struct ChassisMotion {
     pub vx_mps: f64,
     /// COG velocity along the road-plane lateral axis (left positive), m/s.
     pub vy_mps: f64,
+    /// That lateral axis (road normal × heading), world frame.
+    pub lateral_axis_ws: [f64; 3],
 }
 
 /// How a wheel's steering is actuated in the scene.
@@ -465,9 +478,12 @@ pub struct VehicleWorld {
     dt_s: f64,
     settings: PhysicsSettings,
     /// How each wheel is steered (None: not steerable in this scene).
-    steer: Vec<Option<(SteerHandle, [f64; 2])>>,
+    steer: Vec<Option<(SteerHandle, SteerJoint)>>,
     /// The road-wheel angle last set on each wheel's joint, rad.
     steer_applied_rad: Vec<f64>,
+    /// Rate of that angle over the last step, rad/s (for the gyroscopic term of kinematic
+    /// steering, where the knuckle has no body of its own).
+    steer_rate_radps: Vec<f64>,
     /// Each wheel's spin axis in the chassis frame at zero steer (for the steer measurement).
     axle_at_zero_steer_cs: Vec<Vector>,
     /// Unit normal of the road plane.
@@ -541,11 +557,14 @@ impl VehicleWorld {
         let box_pose = if flat {
             Pose::from_translation(Vector::new(0.0, 0.0, -1.0))
         } else {
-            let tilt = surface.rotation();
-            Pose::from_parts(tilt * Vector::new(0.0, 0.0, -1.0), tilt)
+            let tilt = surface.orientation(0.0);
+            pose_of(&Isometry3::from_parts(
+                (tilt * Vector3::new(0.0, 0.0, -1.0)).into(),
+                tilt,
+            ))
         };
         let ground = world.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(1.0e6, 1.0e3, 1.0)
+            ColliderBuilder::cuboid(ROAD_HALF_EXTENT_M, ROAD_HALF_EXTENT_M, 1.0)
                 .position(box_pose)
                 .build(),
             ground_body,
@@ -644,37 +663,27 @@ impl VehicleWorld {
             // The wheel this joint steers, if any: its own steer joint (servo), or the spin
             // joint of a wheel whose knuckle is merged and turned kinematically.
             for (w, wheel) in model.wheels.iter().enumerate() {
-                let Some(knuckle) = model.links[wheel.link].parent else {
+                let Some(sj) = model.steer_joint(w) else {
                     continue;
                 };
-                let Some(JointModel {
-                    kind:
-                        JointKind::Steer {
-                            lower_rad,
-                            upper_rad,
-                        },
-                    axis: steer_axis,
-                    ..
-                }) = model.links[knuckle].joint.clone()
-                else {
+                let Some(steer_joint) = &model.links[sj.link].joint else {
                     continue;
                 };
-                let limits = [lower_rad, upper_rad];
-                if steering == SteeringJoints::Servo && i == knuckle {
-                    steer[w] = Some((SteerHandle::Servo { joint: joint_ref }, limits));
-                } else if steering == SteeringJoints::Kinematic && i == wheel.link {
-                    steer[w] = Some((
-                        SteerHandle::Kinematic {
-                            joint: joint_ref,
-                            solved: joints.len() - 1,
-                            knuckle_in_body: layout.link_in_body[knuckle],
-                            steer_axis,
-                            spin_origin: joint.origin,
-                            align,
-                        },
-                        limits,
-                    ));
-                }
+                let handle = match steering {
+                    SteeringJoints::Servo if i == sj.link => {
+                        SteerHandle::Servo { joint: joint_ref }
+                    }
+                    SteeringJoints::Kinematic if i == wheel.link => SteerHandle::Kinematic {
+                        joint: joint_ref,
+                        solved: joints.len() - 1,
+                        knuckle_in_body: layout.link_in_body[sj.link],
+                        steer_axis: steer_joint.axis,
+                        spin_origin: joint.origin,
+                        align,
+                    },
+                    _ => continue,
+                };
+                steer[w] = Some((handle, sj));
             }
         }
 
@@ -698,6 +707,7 @@ impl VehicleWorld {
             settings,
             steer,
             steer_applied_rad: vec![0.0; model.wheels.len()],
+            steer_rate_radps: vec![0.0; model.wheels.len()],
             axle_at_zero_steer_cs: model
                 .wheels
                 .iter()
@@ -866,6 +876,7 @@ impl VehicleWorld {
             yaw_rate_radps: rb.angvel().dot(self.normal),
             vx_mps: v.dot(heading),
             vy_mps: v.dot(lateral),
+            lateral_axis_ws: [lateral.x, lateral.y, lateral.z],
         }
     }
 
@@ -895,14 +906,18 @@ impl VehicleWorld {
     /// steer joint's limits); a joint whose angle did not change is not touched.
     fn apply_steer(&mut self, steer_rad: &[f64]) {
         for (w, target) in steer_rad.iter().enumerate() {
-            let Some(Some((handle, [lower, upper]))) = self.steer.get(w).copied() else {
+            let Some(Some((handle, sj))) = self.steer.get(w).copied() else {
                 continue;
             };
-            let angle = target.clamp(lower, upper);
+            let angle = target.clamp(sj.lower_rad, sj.upper_rad);
+            self.steer_rate_radps[w] = 0.0;
             if angle == self.steer_applied_rad[w] || !angle.is_finite() {
                 continue;
             }
+            self.steer_rate_radps[w] = (angle - self.steer_applied_rad[w]) / self.dt_s;
             self.steer_applied_rad[w] = angle;
+            // The joint's own angle: the road-wheel angle, or its negative for a downward axis.
+            let joint_angle = sj.sign * angle;
             let (joint, frame1, servo) = match handle {
                 SteerHandle::Kinematic {
                     joint,
@@ -913,7 +928,7 @@ impl VehicleWorld {
                     align,
                 } => {
                     let turned = knuckle_in_body
-                        * nalgebra::UnitQuaternion::from_axis_angle(&steer_axis, angle)
+                        * nalgebra::UnitQuaternion::from_axis_angle(&steer_axis, joint_angle)
                         * spin_origin;
                     let origin = pose_of(&turned);
                     self.joints[solved].origin_in_parent = origin;
@@ -932,7 +947,7 @@ impl VehicleWorld {
                     data.set_local_frame1(frame);
                 }
                 if servo {
-                    data.set_motor_position(JointAxis::AngX, angle, k, c);
+                    data.set_motor_position(JointAxis::AngX, joint_angle, k, c);
                 }
             };
             match joint {
@@ -1103,7 +1118,21 @@ impl VehicleWorld {
             // The wheel's angular velocity as the joint defines it: the carrier's plus the
             // spin about the axle. The body's own ω lags the turning axle by ω_w r dt, which
             // would enter as a yaw moment of first order in the step.
-            let omega = self.world.bodies[self.bodies[c]].angvel() + f.axle * f.omega_w;
+            let carrier_rot = *self.world.bodies[self.bodies[c]].rotation();
+            let mut omega = self.world.bodies[self.bodies[c]].angvel() + f.axle * f.omega_w;
+            // A kinematically steered wheel also turns about the steer axis.
+            if let Some((
+                SteerHandle::Kinematic {
+                    knuckle_in_body,
+                    steer_axis,
+                    ..
+                },
+                sj,
+            )) = self.steer[i]
+            {
+                let axis = to_glam(&(knuckle_in_body.rotation * steer_axis.into_inner()));
+                omega += carrier_rot * axis * (sj.sign * self.steer_rate_radps[i]);
+            }
             let rot = Matrix::from_quat(*self.world.bodies[self.bodies[b]].rotation());
             let inertia = rot * self.props[b].inertia_ls * rot.transpose();
             let torque = -omega.cross(inertia * omega);
@@ -1186,17 +1215,16 @@ fn start_pose(model: &VehicleModel, start: Option<StartPose>, surface: &Surface)
         },
         Some(s) => s,
     };
-    let normal = surface.normal();
-    let tilt = nalgebra::UnitQuaternion::rotation_between(
-        &Vector3::z(),
-        &Vector3::new(normal.x, normal.y, normal.z),
-    )
-    .unwrap_or_else(nalgebra::UnitQuaternion::identity);
-    let yaw = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), start.yaw_rad);
-    let to_origin = Isometry3::translation(-cog.x, -cog.y, 0.0);
-    let place =
-        Isometry3::translation(start.x_m, start.y_m, surface.height_m(start.x_m, start.y_m));
-    place * Isometry3::from_parts(nalgebra::Translation3::identity(), tilt * yaw) * to_origin * flat
+    // Rotated about the ground point under the COG, the COG (at height h) moves by h along the
+    // normal: that point is placed h n_xy back, so the COG is over the start position.
+    let n = surface.normal();
+    let (gx, gy) = (start.x_m - n.x * cog.z, start.y_m - n.y * cog.z);
+    let place = Isometry3::translation(gx, gy, surface.height_m(gx, gy));
+    let turn = Isometry3::from_parts(
+        nalgebra::Translation3::identity(),
+        surface.orientation(start.yaw_rad),
+    );
+    place * turn * Isometry3::translation(-cog.x, -cog.y, 0.0) * flat
 }
 
 /// Chassis pose with every tyre at its static deflection Z_i / k_i: height, pitch and roll

@@ -12,7 +12,8 @@ pub mod params;
 pub use error::{FieldError, VehicleError};
 pub use mass::MassProps;
 pub use model::{
-    AxleGeometry, JointKind, JointModel, LinkModel, VehicleModel, WheelModel, default_params_path,
+    AxleGeometry, JointKind, JointModel, LinkModel, SteerJoint, VehicleModel, WheelModel,
+    default_params_path,
 };
 pub use overrides::apply_toml_override;
 pub use params::{AeroParams, VehicleParams, WheelParams, toml_error_message};

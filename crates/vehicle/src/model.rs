@@ -119,6 +119,25 @@ impl WheelModel {
     }
 }
 
+/// Smallest vertical component of a unit steering axis in the chassis frame (60° from the
+/// vertical: kingpin inclination and caster are far smaller).
+const STEER_AXIS_MIN_UP: f64 = 0.5;
+
+/// A wheel's steering joint as a road-wheel angle: positive to the left whichever way the
+/// URDF axis points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteerJoint {
+    /// Index of the knuckle link (the steering joint's child).
+    pub link: usize,
+    /// Joint angle per road-wheel angle: +1 when the axis points up in the chassis frame (a
+    /// positive joint angle turns the wheel left), −1 when it points down.
+    pub sign: f64,
+    /// Road-wheel angle limits from the joint's, rad (lower <= 0 <= upper).
+    pub lower_rad: f64,
+    /// Upper limit, rad.
+    pub upper_rad: f64,
+}
+
 /// Axle positions and tracks (see [`VehicleModel::axle_geometry`]), m.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxleGeometry {
@@ -345,6 +364,34 @@ impl VehicleModel {
         }
     }
 
+    /// The steering joint of wheel `i`, if it has one.
+    pub fn steer_joint(&self, i: usize) -> Option<SteerJoint> {
+        let w = self.wheels.get(i)?;
+        w.steer_joint.as_ref()?;
+        let link = self.links[w.link].parent?;
+        let joint = self.links[link].joint.as_ref()?;
+        let JointKind::Steer {
+            lower_rad,
+            upper_rad,
+        } = joint.kind
+        else {
+            return None;
+        };
+        let up = (self.links[link].pose_cs.rotation * joint.axis.into_inner()).z;
+        let sign = if up < 0.0 { -1.0 } else { 1.0 };
+        let (lower_rad, upper_rad) = if sign > 0.0 {
+            (lower_rad, upper_rad)
+        } else {
+            (-upper_rad, -lower_rad)
+        };
+        Some(SteerJoint {
+            link,
+            sign,
+            lower_rad,
+            upper_rad,
+        })
+    }
+
     /// Mass properties of the whole vehicle (all links, joints at zero) in the chassis frame.
     pub fn mass_props_cs(&self) -> MassProps {
         let parts: Vec<MassProps> = self
@@ -487,10 +534,20 @@ fn joint_model(joint: &urdf_rs::Joint) -> Result<JointModel, FieldError> {
     let at = format!("joint[{}]", joint.name);
     let kind = match joint.joint_type {
         urdf_rs::JointType::Continuous => JointKind::Spin,
-        urdf_rs::JointType::Revolute => JointKind::Steer {
-            lower_rad: joint.limit.lower,
-            upper_rad: joint.limit.upper,
-        },
+        urdf_rs::JointType::Revolute => {
+            let (lower, upper) = (joint.limit.lower, joint.limit.upper);
+            if !(lower.is_finite() && upper.is_finite() && lower <= 0.0 && 0.0 <= upper) {
+                return Err(FieldError::new(
+                    format!("{at}.limit"),
+                    format!("lower {lower}, upper {upper}"),
+                    "a steering joint needs finite limits with lower <= 0 <= upper",
+                ));
+            }
+            JointKind::Steer {
+                lower_rad: lower,
+                upper_rad: upper,
+            }
+        }
         urdf_rs::JointType::Fixed => JointKind::Fixed,
         ref other => {
             return Err(FieldError::new(
@@ -614,7 +671,17 @@ fn compile_wheel(
             .and_then(|p| links[p].joint.as_ref())
             .filter(|j| &j.name == steer);
         match parent_joint {
-            Some(j) if matches!(j.kind, JointKind::Steer { .. }) => {}
+            Some(j) if matches!(j.kind, JointKind::Steer { .. }) => {
+                let knuckle = link.parent.unwrap_or(0);
+                let axis_cs = links[knuckle].pose_cs.rotation * j.axis.into_inner();
+                if axis_cs.z.abs() < STEER_AXIS_MIN_UP {
+                    return Err(in_urdf(FieldError::new(
+                        format!("joint[{steer}].axis"),
+                        format!("{:?} (in the chassis frame)", axis_cs.as_slice()),
+                        "a steering axis must be within 60° of the vertical",
+                    )));
+                }
+            }
             _ => {
                 return Err(in_params(FieldError::new(
                     format!("{at}.steer_joint"),
