@@ -182,55 +182,15 @@ pub struct SteerSchedule {
 }
 
 impl SteerSchedule {
-    /// Parses a CSV with the header line exactly `time_s,steer_rad` (blank lines ignored);
-    /// errors say `line N: what: \`row\``.
+    /// Parses a `time_s,steer_rad` CSV (see [`evsim_road::table::parse_pairs`]), times
+    /// strictly increasing.
     pub fn parse_csv(text: &str) -> Result<Self, String> {
-        let mut header = false;
-        let (mut time_s, mut steer_rad) = (Vec::new(), Vec::new());
-        for (i, line) in text.trim_start_matches('\u{feff}').lines().enumerate() {
-            let n = i + 1;
-            let row = line.trim();
-            if row.is_empty() {
-                continue;
-            }
-            if !header {
-                if row != "time_s,steer_rad" {
-                    return Err(format!(
-                        "line {n}: expected the header `time_s,steer_rad`: `{row}`"
-                    ));
-                }
-                header = true;
-                continue;
-            }
-            let fields: Vec<&str> = row.split(',').collect();
-            let [t, steer] = fields.as_slice() else {
-                return Err(format!(
-                    "line {n}: expected 2 fields time_s,steer_rad, found {}: `{row}`",
-                    fields.len()
-                ));
-            };
-            let number = |text: &str, name: &str| match text.trim().parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(format!("line {n}: {name} is not a finite number: `{row}`")),
-            };
-            let (t, steer) = (number(t, "time_s")?, number(steer, "steer_rad")?);
-            if time_s.last().is_some_and(|&last| t <= last) {
-                return Err(format!(
-                    "line {n}: time_s must increase from row to row: `{row}`"
-                ));
-            }
-            time_s.push(t);
-            steer_rad.push(steer);
-        }
-        if !header {
-            return Err(
-                "line 1: expected the header `time_s,steer_rad`: the file is empty".to_string(),
-            );
-        }
-        if time_s.is_empty() {
-            return Err("no rows after the header `time_s,steer_rad`".to_string());
-        }
-        Ok(Self { time_s, steer_rad })
+        let rows = evsim_road::table::parse_pairs(text, ["time_s", "steer_rad"])?;
+        evsim_road::table::check_increasing(&rows, "time_s")?;
+        Ok(Self {
+            time_s: rows.iter().map(|r| r.1).collect(),
+            steer_rad: rows.iter().map(|r| r.2).collect(),
+        })
     }
 
     /// The angle at `t_s`, rad: linear between rows, the first row's before them, the last
@@ -706,39 +666,20 @@ mod tests {
 
     #[test]
     fn schedule_csv_errors_locate_the_row() {
+        // The reader itself is tested in evsim_road::table; here, what the schedule adds.
         for (text, message) in [
             (
                 "time,steer\n0,0\n",
-                "line 1: expected the header `time_s,steer_rad`: `time,steer`",
-            ),
-            (
-                "",
-                "line 1: expected the header `time_s,steer_rad`: the file is empty",
-            ),
-            (
-                "time_s,steer_rad\n",
-                "no rows after the header `time_s,steer_rad`",
-            ),
-            (
-                "time_s,steer_rad\n0,0\n0.5\n",
-                "line 3: expected 2 fields time_s,steer_rad, found 1: `0.5`",
-            ),
-            (
-                "time_s,steer_rad\n0,x\n",
-                "line 2: steer_rad is not a finite number: `0,x`",
-            ),
-            (
-                "time_s,steer_rad\nNaN,0\n",
-                "line 2: time_s is not a finite number: `NaN,0`",
+                "line 1: header must be `time_s,steer_rad`, found `time,steer`",
             ),
             (
                 "time_s,steer_rad\n0,0\n\n0,1\n",
-                "line 4: time_s must increase from row to row: `0,1`",
+                "line 4: time_s must increase strictly (0 after 0)",
             ),
         ] {
             assert_eq!(
-                SteerSchedule::parse_csv(text),
-                Err(message.to_string()),
+                SteerSchedule::parse_csv(text).err(),
+                Some(message.to_string()),
                 "{text:?}"
             );
         }

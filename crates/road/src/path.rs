@@ -761,41 +761,12 @@ fn smooth(points: &[(f64, f64)], half_width: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Parses a `x_m,y_m` CSV (header line exactly `x_m,y_m`, blank lines ignored); errors say
-/// `line N: what: \`row\``.
+/// Parses a `x_m,y_m` CSV (see [`crate::table::parse_pairs`]).
 pub fn parse_points_csv(text: &str) -> Result<Vec<(f64, f64)>, String> {
-    let mut header = false;
-    let mut points = Vec::new();
-    for (i, line) in text.trim_start_matches('\u{feff}').lines().enumerate() {
-        let n = i + 1;
-        let row = line.trim();
-        if row.is_empty() {
-            continue;
-        }
-        if !header {
-            if row != "x_m,y_m" {
-                return Err(format!("line {n}: expected the header `x_m,y_m`: `{row}`"));
-            }
-            header = true;
-            continue;
-        }
-        let fields: Vec<&str> = row.split(',').collect();
-        let [x, y] = fields.as_slice() else {
-            return Err(format!(
-                "line {n}: expected 2 fields x_m,y_m, found {}: `{row}`",
-                fields.len()
-            ));
-        };
-        let number = |text: &str, name: &str| match text.trim().parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(format!("line {n}: {name} is not a finite number: `{row}`")),
-        };
-        points.push((number(x, "x_m")?, number(y, "y_m")?));
-    }
-    if !header {
-        return Err("line 1: expected the header `x_m,y_m`: the file is empty".to_string());
-    }
-    Ok(points)
+    Ok(crate::table::parse_pairs(text, ["x_m", "y_m"])?
+        .into_iter()
+        .map(|(_, x, y)| (x, y))
+        .collect())
 }
 
 #[cfg(test)]
@@ -1181,21 +1152,8 @@ mod tests {
         let ok = parse_points_csv("x_m,y_m\n0,0\n\n1.5, -2\r\n3,4e-1\n");
         assert_eq!(ok, Ok(vec![(0.0, 0.0), (1.5, -2.0), (3.0, 0.4)]));
         assert_eq!(
-            parse_points_csv("x,y\n0,0\n"),
-            Err("line 1: expected the header `x_m,y_m`: `x,y`".to_string())
-        );
-        assert_eq!(
-            parse_points_csv("x_m,y_m\n0,0\n1,2,3\n"),
-            Err("line 3: expected 2 fields x_m,y_m, found 3: `1,2,3`".to_string())
-        );
-        assert_eq!(
             parse_points_csv("\nx_m,y_m\n0,abc\n"),
             Err("line 3: y_m is not a finite number: `0,abc`".to_string())
         );
-        assert_eq!(
-            parse_points_csv("x_m,y_m\ninf,0\n"),
-            Err("line 2: x_m is not a finite number: `inf,0`".to_string())
-        );
-        assert!(parse_points_csv("").is_err());
     }
 }

@@ -355,43 +355,18 @@ pub const BUILTIN_CYCLES: [(&str, &str); 6] = [
 
 /// Parses a `time_s,speed_mps` CSV; `file` names it in errors.
 pub fn parse_cycle(text: &str, file: &Path) -> Result<SpeedReference, SimError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let header = lines.next().map(|(_, l)| l.trim().replace(' ', ""));
-    if header.as_deref() != Some("time_s,speed_mps") {
-        return Err(SimError::Parse {
-            file: file.to_path_buf(),
-            message: format!(
-                "line 1: header must be `time_s,speed_mps`, found `{}`",
-                header.unwrap_or_default()
-            ),
-        });
+    let parse = |message: String| SimError::Parse {
+        file: file.to_path_buf(),
+        message,
+    };
+    let rows = evsim_road::table::parse_pairs(text, ["time_s", "speed_mps"]).map_err(parse)?;
+    evsim_road::table::check_increasing(&rows, "time_s").map_err(parse)?;
+    if let Some((n, _, v)) = rows.iter().find(|r| r.2 < 0.0) {
+        return Err(parse(format!(
+            "line {n}: speed_mps must be >= 0, found {v}"
+        )));
     }
-    let mut points = Vec::new();
-    for (n, line) in lines {
-        let bad = |what: &str| SimError::Parse {
-            file: file.to_path_buf(),
-            message: format!("line {}: {what}: `{line}`", n + 1),
-        };
-        let mut fields = line.split(',').map(str::trim);
-        let (Some(t), Some(v), None) = (fields.next(), fields.next(), fields.next()) else {
-            return Err(bad("expected two fields time_s,speed_mps"));
-        };
-        let t: f64 = t.parse().map_err(|_| bad("time_s is not a number"))?;
-        let v: f64 = v.parse().map_err(|_| bad("speed_mps is not a number"))?;
-        if v < 0.0 || !v.is_finite() {
-            return Err(bad("speed_mps must be finite and >= 0"));
-        }
-        if let Some((t_prev, _)) = points.last()
-            && t <= *t_prev
-        {
-            return Err(bad("time_s must increase strictly"));
-        }
-        points.push((t, v));
-    }
-    SpeedReference::new(points, file, "rows")
+    SpeedReference::new(rows.iter().map(|r| (r.1, r.2)).collect(), file, "rows")
 }
 
 /// The compiled speed reference: over time, or over the distance along the path.

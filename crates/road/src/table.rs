@@ -1,0 +1,79 @@
+//! Two-column numeric CSV files (`time_s,speed_mps` cycles, `time_s,steer_rad` steering,
+//! `x_m,y_m` points): one reader, so every such file accepts and rejects the same things.
+
+/// One data row: its line number in the file (1-based) and its two values.
+pub type Row = (usize, f64, f64);
+
+/// Reads a CSV whose first non-blank line is exactly the header `a,b` (spaces around the
+/// names allowed; a UTF-8 byte-order mark skipped) followed by rows of two finite numbers;
+/// blank lines are ignored. Errors say ``line N: what: `row` ``.
+pub fn parse_pairs(text: &str, [a, b]: [&str; 2]) -> Result<Vec<Row>, String> {
+    let header = format!("{a},{b}");
+    let mut lines = text
+        .trim_start_matches('\u{feff}')
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty());
+    match lines.next() {
+        Some((_, l)) if l.replace(' ', "") == header => {}
+        Some((n, l)) => return Err(format!("line {n}: header must be `{header}`, found `{l}`")),
+        None => {
+            return Err(format!(
+                "line 1: header must be `{header}`: the file is empty"
+            ));
+        }
+    }
+    let rows: Vec<Row> = lines
+        .map(|(n, row)| {
+            let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+            let [x, y] = fields.as_slice() else {
+                return Err(format!(
+                    "line {n}: expected two fields {header}, found {}: `{row}`",
+                    fields.len()
+                ));
+            };
+            let number = |text: &str, name: &str| match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(format!("line {n}: {name} is not a finite number: `{row}`")),
+            };
+            Ok((n, number(x, a)?, number(y, b)?))
+        })
+        .collect::<Result<_, _>>()?;
+    if rows.is_empty() {
+        return Err(format!("no rows after the header `{header}`"));
+    }
+    Ok(rows)
+}
+
+/// Requires the first column to increase strictly from row to row.
+pub fn check_increasing(rows: &[Row], name: &str) -> Result<(), String> {
+    match rows.windows(2).find(|w| w[1].1 <= w[0].1) {
+        Some(w) => Err(format!(
+            "line {}: {name} must increase strictly ({} after {})",
+            w[1].0, w[1].1, w[0].1
+        )),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_parse_and_errors_locate_the_line() {
+        let rows = parse_pairs("\u{feff}t_s, v\n\n0, 1.5\n2,3\n", ["t_s", "v"]);
+        assert_eq!(rows, Ok(vec![(3, 0.0, 1.5), (4, 2.0, 3.0)]));
+        let err = |text: &str| parse_pairs(text, ["a", "b"]).err().unwrap_or_default();
+        assert!(err("").contains("line 1") && err("").contains("empty"));
+        assert!(err("x,y\n1,2\n").contains("header must be `a,b`"));
+        assert!(err("a,b\n").contains("no rows"));
+        assert!(err("a,b\n1,2\n3\n").starts_with("line 3: expected two fields"));
+        assert!(err("a,b\n1,nan\n").starts_with("line 2: b is not a finite number"));
+        assert!(err("a,b\n1,2,3\n").contains("found 3"));
+        let rows = [(2, 0.0, 0.0), (3, 1.0, 0.0), (5, 1.0, 0.0)];
+        assert!(check_increasing(&rows, "a").is_err_and(|e| e.starts_with("line 5")));
+        assert!(check_increasing(&rows[..2], "a").is_ok());
+    }
+}
