@@ -358,6 +358,15 @@ fn scenario_errors() {
     ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
 
+    // A control period outside [1e-5, 0.005] s gives nonsense: refused with the range.
+    assert_one_line_error(
+        &run(&good.replace(
+            "duration_s = 0.1",
+            "duration_s = 10\ncontrol_period_s = 5\nlog_every_s = 5",
+        )),
+        &["s.toml", "control_period_s", "5", "0.005"],
+    );
+
     // Steering, paths and roads.
     let with = |extra: &str| run(&format!("{good}{extra}"));
     assert!(with("[driver]\nkind = \"lane_keeping\"\n").status.success());
@@ -443,6 +452,54 @@ fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
         .and_then(|t| t.parse().ok())
         .unwrap_or(f64::NAN);
     assert!((last_t - t_roll).abs() < 1e-9, "{last_t} vs {t_roll}");
+}
+
+#[test]
+fn a_runaway_wheel_stops_the_run() {
+    // Test 1's Method 1 without its drive limits winds the rear wheel up on the ice.
+    let out_dir = scratch("runaway").join("out");
+    let out = evsim(&[
+        "run",
+        repo()
+            .join("scenarios/test1.toml")
+            .to_str()
+            .unwrap_or_default(),
+        "--out",
+        out_dir.to_str().unwrap_or_default(),
+        "--quiet",
+        "--set",
+        "controller.method=\"m1\"",
+        "--set",
+        "vehicle_overrides=[]",
+    ]);
+    assert_one_line_error(&out, &["wheel 3 ran away", "150 m/s"]);
+    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(summary["status"], "stopped", "{summary}");
+    assert!(
+        summary["stop_reason"]
+            .as_str()
+            .unwrap_or("")
+            .contains("ran away")
+    );
+}
+
+#[test]
+fn an_empty_battery_stops_the_run() {
+    let out_dir = scratch("battery").join("out");
+    let out = evsim(&[
+        "run",
+        repo()
+            .join("scenarios/accelerate.toml")
+            .to_str()
+            .unwrap_or_default(),
+        "--out",
+        out_dir.to_str().unwrap_or_default(),
+        "--quiet",
+        "--set",
+        "vehicle_overrides=[\"battery.capacity_ah = 0.02\"]",
+    ]);
+    assert_one_line_error(&out, &["battery is empty", "t = 6.1"]);
 }
 
 #[test]

@@ -189,6 +189,101 @@ fn coast_down_on_aerodynamic_drag_matches_closed_form_within_1_percent() {
     assert_eq!(checked, 8);
 }
 
+/// Sets every tyre's rolling-resistance coefficient and switches drag off.
+fn rolling(c_rr: f64) -> impl FnOnce(&mut VehicleModel) {
+    move |m: &mut VehicleModel| {
+        m.aero.drag_coefficient = 0.0;
+        for w in &mut m.wheels {
+            w.tyre.rolling_resistance_coefficient = c_rr;
+        }
+    }
+}
+
+#[test]
+fn rolling_resistance_costs_c_rr_m_g_v_at_constant_speed() {
+    // 60 s at 10 m/s with and without c_rr = 0.012: the motors' extra mechanical work against
+    // c_rr m g v t = 0.012 · 350 · 9.81 · 10 · 60 J = 6.87 Wh.
+    let cruise = |c_rr: f64| {
+        let mut sim = simulation_with(
+            r#"
+            vehicle = "../models/three_wheel_ev.urdf"
+            duration_s = 60.0
+            initial_speed_mps = 10.0
+            [reference]
+            points = [[0.0, 10.0]]
+            [friction]
+            mu = 0.807
+            [controller]
+            kind = "speed_pi"
+            "#,
+            rolling(c_rr),
+        );
+        let mut work_j = 0.0;
+        while !sim.finished() {
+            sim.step();
+            work_j += sim
+                .state()
+                .wheels
+                .iter()
+                .map(|w| w.motor.torque_nm * w.omega_m_radps * 0.001)
+                .sum::<f64>();
+        }
+        (work_j, sim.distance_m(), sim.state().energy_in_j)
+    };
+    let (w0, x0, e0) = cruise(0.0);
+    let (w1, x1, e1) = cruise(0.012);
+    assert!((x1 - x0).abs() < 0.5, "{x0} {x1}");
+    let expected = 0.012 * M * G * x1;
+    let extra = w1 - w0;
+    eprintln!(
+        "extra work {} Wh against c_rr m g x = {} Wh; input energy {} -> {} Wh",
+        extra / 3600.0,
+        expected / 3600.0,
+        e0 / 3600.0,
+        e1 / 3600.0
+    );
+    assert!(
+        (extra / expected - 1.0).abs() < 0.02,
+        "{extra} vs {expected}"
+    );
+    // The motors' input energy grows by at least that (their losses come on top).
+    assert!(e1 - e0 > extra);
+}
+
+#[test]
+fn coast_down_on_rolling_resistance_decelerates_by_c_rr_g_m_over_m_eff() {
+    let mut sim = simulation_with(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = 6.0
+        initial_speed_mps = 10.0
+        [reference]
+        points = [[0.0, 0.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "coast"
+        "#,
+        rolling(0.015),
+    );
+    let mut speeds = Vec::new();
+    while !sim.finished() {
+        sim.step();
+        speeds.push(sim.state().vx_mps);
+    }
+    // Between 1 and 5 s, after the tyres' start transient; still far above 0.1 m/s.
+    let a = (speeds[4999] - speeds[999]) / 4.0;
+    let jw = [0.6847, 0.6847, 1.055];
+    let jm = [0.060, 0.060, 0.096];
+    let g = [1.0, 1.0, 5.033];
+    let rotating: f64 = (0..3)
+        .map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27))
+        .sum();
+    let expected = -0.015 * G * M / (M + rotating);
+    eprintln!("deceleration {a} m/s² against {expected} m/s²");
+    assert!((a / expected - 1.0).abs() < 0.01, "{a} vs {expected}");
+}
+
 #[test]
 fn no_creep_at_rest() {
     let mut sim = simulation(

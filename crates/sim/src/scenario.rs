@@ -14,6 +14,13 @@ use evsim_vehicle::FieldError;
 use crate::error::SimError;
 use crate::world::{PhysicsSettings, Surface};
 
+/// Longest control period (and physics step), s. Over the first 200 s of Test 2 (the EMS
+/// with S3) 2 and 5 ms give the energy of 1 ms to 0.05 %; at 10 ms the loop loses stability
+/// and the vehicle rolls over at 11.6 s, and at 50 ms a run gave 9604 Wh.
+pub const MAX_CONTROL_PERIOD_S: f64 = 0.005;
+/// Shortest control period, s (a million steps per 10 s simulated).
+pub const MIN_CONTROL_PERIOD_S: f64 = 1e-5;
+
 fn default_period() -> f64 {
     0.001
 }
@@ -545,6 +552,16 @@ impl Scenario {
             }
         };
         positive("control_period_s", self.control_period_s)?;
+        if !(MIN_CONTROL_PERIOD_S..=MAX_CONTROL_PERIOD_S).contains(&self.control_period_s) {
+            return Err(SimError::invalid(
+                file,
+                "control_period_s",
+                self.control_period_s,
+                format!(
+                    "must lie in [{MIN_CONTROL_PERIOD_S}, {MAX_CONTROL_PERIOD_S}] s: it is also the physics step, and the tyre, joint, wheel-spin and control dynamics need at most 5 ms"
+                ),
+            ));
+        }
         positive("log_every_s", self.log_every_s)?;
         if self.log_every_s < self.control_period_s {
             return Err(SimError::invalid(

@@ -25,6 +25,12 @@ pub const WHEEL_LIFT_MIN_S: f64 = 0.05;
 pub const ROLLOVER_ROLL_RAD: f64 = std::f64::consts::FRAC_PI_4;
 /// A vehicle with every wheel of one side lifted for this long has rolled over, s.
 pub const ROLLOVER_SIDE_LIFT_S: f64 = 0.5;
+/// A wheel whose surface speed r ω exceeds this has run away, m/s (540 km/h).
+pub const MAX_WHEEL_SURFACE_SPEED_MPS: f64 = 150.0;
+/// Joints that separate by more than this have come apart, m.
+pub const MAX_JOINT_ERROR_M: f64 = 0.01;
+/// Joints misaligned by more than this have come apart, rad.
+pub const MAX_JOINT_ERROR_RAD: f64 = 0.05;
 /// Below this speed the side-slip angle β is reported as 0 (it is undefined at rest), m/s.
 pub const BETA_MIN_SPEED_MPS: f64 = 0.1;
 
@@ -147,6 +153,8 @@ pub struct RunState {
     pub steer_command_rad: f64,
     /// Per-wheel samples of the last step.
     pub wheels: Vec<WheelSample>,
+    /// Joint error of the last step: worst anchor separation (m) and axis misalignment (rad).
+    pub joint_error: (f64, f64),
     /// Statistics.
     pub stats: RunStats,
     /// Events.
@@ -369,6 +377,7 @@ impl Simulation {
             x0_m: world.cog_ws(&model).x,
             steer_command_rad: 0.0,
             wheels: vec![WheelSample::default(); n],
+            joint_error: (0.0, 0.0),
             stats: RunStats::default(),
             events: Events::default(),
             diverged: None,
@@ -448,7 +457,8 @@ impl Simulation {
     /// Why the run stopped early, if it did.
     pub fn divergence(&self) -> Option<SimError> {
         self.state.diverged.clone().map(|what| SimError::Diverged {
-            t_s: self.state.t_s,
+            // To the microsecond, so that n·dt prints as 6.116, not 6.1160000000000005.
+            t_s: (self.state.t_s * 1e6).round() / 1e6,
             what,
         })
     }
@@ -630,6 +640,40 @@ impl Simulation {
         self.measure_wheels();
         self.update_stats(v_ref, vx, dt);
         self.detect_events(dt);
+        self.detect_unphysical();
+    }
+
+    /// A run that leaves physics stops: a runaway wheel, joints that came apart, an empty
+    /// battery. The first such finding is the stop reason.
+    fn detect_unphysical(&mut self) {
+        if self.state.diverged.is_some() {
+            return;
+        }
+        let st = &self.state;
+        let runaway = self.model.wheels.iter().zip(&st.wheels).find(|(w, s)| {
+            (w.radius_m * s.state.omega_w_radps).abs() > MAX_WHEEL_SURFACE_SPEED_MPS
+        });
+        let (joint_m, joint_rad) = st.joint_error;
+        let reason = if let Some((w, s)) = runaway {
+            Some(format!(
+                "wheel {} ran away: r ω = {:.1} m/s (bound {MAX_WHEEL_SURFACE_SPEED_MPS} m/s), motor speed {:.0} rad/s",
+                w.number,
+                w.radius_m * s.state.omega_w_radps,
+                s.omega_m_radps
+            ))
+        } else if joint_m > MAX_JOINT_ERROR_M || joint_rad > MAX_JOINT_ERROR_RAD {
+            Some(format!(
+                "the joints came apart: {joint_m:.3e} m, {joint_rad:.3e} rad (bounds {MAX_JOINT_ERROR_M} m, {MAX_JOINT_ERROR_RAD} rad)"
+            ))
+        } else if st.battery.soc <= 0.0 {
+            Some(format!(
+                "the battery is empty (SOC <= 0) after delivering {:.2} Wh",
+                st.battery.energy_delivered_j / 3600.0
+            ))
+        } else {
+            None
+        };
+        self.state.diverged = reason;
     }
 
     fn update_stats(&mut self, v_ref: f64, vx: f64, dt: f64) {
@@ -651,6 +695,7 @@ impl Simulation {
         }
         st.stats.speed_error_sq_integral += (v_ref - vx).powi(2) * dt;
         let (err_m, err_rad) = self.world.joint_error();
+        st.joint_error = (err_m, err_rad);
         st.stats.joint_error_max_m = st.stats.joint_error_max_m.max(err_m);
         st.stats.joint_error_max_rad = st.stats.joint_error_max_rad.max(err_rad);
         st.stats.lateral_error_max_m = st

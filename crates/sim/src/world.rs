@@ -3,7 +3,9 @@
 //! Tyre forces, motor torques and drag are applied as external forces every step; wheels have no
 //! rapier contacts.
 
-use evsim_tyre::{ContactKinematics, TransientSlip, TyreForces, radial_force};
+use evsim_tyre::{
+    ContactKinematics, TransientSlip, TyreForces, radial_force, rolling_resistance_moment_nm,
+};
 use evsim_vehicle::error::check_non_negative;
 use evsim_vehicle::{FieldError, JointKind, MassProps, SteerJoint, VehicleModel};
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -1076,6 +1078,12 @@ impl VehicleWorld {
             let point = f.centre + down * w.radius_m;
             let force = heading * forces.fx_n + lateral * forces.fy_n + normal * fz;
             self.add_force_at(body, force, point);
+            // Rolling resistance: a moment from the road on the wheel alone.
+            let rolling =
+                rolling_resistance_moment_nm(&w.tyre, fz, w.radius_m, w.radius_m * f.omega_abs);
+            if rolling != 0.0 {
+                self.world.bodies[self.bodies[body]].add_torque(f.axle * rolling, false);
+            }
             contact.penetration_m = penetration;
             contact.fz_n = fz;
             contact.forces = forces;

@@ -13,7 +13,7 @@ mod transient;
 pub use magic_formula::MagicFormula;
 pub use params::{TyreParams, radial_force};
 pub use slip::{driving_stiffness, slip_angle, slip_ratio};
-pub use transient::{ContactKinematics, TransientSlip, TyreForces};
+pub use transient::{ContactKinematics, TransientSlip, TyreForces, rolling_resistance_moment_nm};
 
 /// One error type for the crate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

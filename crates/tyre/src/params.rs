@@ -32,8 +32,9 @@ pub struct TyreParams {
     /// Radial damping c, N s/m. Default 2 000.
     #[serde(default = "defaults::radial_damping_ns_per_m")]
     pub radial_damping_ns_per_m: f64,
-    /// Rolling-resistance coefficient f_r, dimensionless (F = f_r Z). Default 0 (off, as in the
-    /// paper, which neglects rolling resistance).
+    /// Rolling-resistance coefficient f_r, dimensionless: a moment f_r Z r against the wheel's
+    /// rolling, which costs f_r Z v. Default 0 (off, as in the paper, which neglects rolling
+    /// resistance).
     #[serde(default)]
     pub rolling_resistance_coefficient: f64,
 }

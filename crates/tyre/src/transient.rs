@@ -1,5 +1,5 @@
 //! Relaxation-length (transient) tyre: forces generated from relaxed slips, with combined slip,
-//! low-speed damping and optional rolling resistance.
+//! low-speed damping, and the rolling-resistance moment.
 //!
 //! Why: with the slip ratio of eq. (6) fed straight into eq. (7), the wheel-spin dynamics near
 //! v = 0 have the time constant J eps / (r^2 D_s Z) (about 5e-5 s for the paper's vehicle), far
@@ -11,9 +11,32 @@ use std::f64::consts::PI;
 
 use crate::{MagicFormula, TyreParams, slip_angle, slip_ratio};
 
-/// Speed scale of the smooth sign tanh(v_x / 0.1 m/s) applied to rolling resistance, so that it
-/// vanishes at rest instead of switching discontinuously (76 % of f_r Z at 0.1 m/s).
+/// Speed scale of the smooth sign tanh(r ω / 0.1 m/s) applied to rolling resistance, so that it
+/// vanishes at rest instead of switching discontinuously (76 % of f_r Z r at 0.1 m/s).
 const ROLLING_RESISTANCE_SMOOTHING_MPS: f64 = 0.1;
+
+/// The rolling-resistance moment on a wheel of radius `radius_m` under load `fz_n`, rolling at
+/// surface speed r ω = `wheel_surface_speed_mps`: M = −f_r Z r tanh(r ω / 0.1 m/s), N m, in
+/// the wheel's rolling sense (negative brakes a wheel rolling forward).
+///
+/// Why a moment and not a force at the contact: the resistance comes from the normal force
+/// acting ahead of the wheel centre (by f_r r). As a moment it slows the wheel, and the tyre's
+/// slip then passes the resistance on to the vehicle, dissipating f_r Z r ω ≈ f_r Z v. A
+/// force at the contact point would act on the wheel's spin too and hand the energy back.
+pub fn rolling_resistance_moment_nm(
+    params: &TyreParams,
+    fz_n: f64,
+    radius_m: f64,
+    wheel_surface_speed_mps: f64,
+) -> f64 {
+    if fz_n.is_nan() || fz_n <= 0.0 {
+        return 0.0;
+    }
+    -params.rolling_resistance_coefficient
+        * fz_n
+        * radius_m
+        * (wheel_surface_speed_mps / ROLLING_RESISTANCE_SMOOTHING_MPS).tanh()
+}
 
 /// Combined normalised slip below which the pure-slip curves are used (avoids 0/0 in the split).
 const TINY_COMBINED_SLIP: f64 = 1e-12;
@@ -74,11 +97,13 @@ impl TransientSlip {
     ///   it a wheel at standstill is a lightly damped spring (Pacejka 2006 uses the same device).
     ///   It is not scaled by load. A caller integrating the wheel explicitly needs
     ///   dt < 2 J / (r^2 c_low).
-    /// - Rolling resistance: F_x -= f_r Z tanh(v_x / 0.1 m/s).
     /// - The total is scaled back onto the friction ellipse with semi-axes mu Z peak_x and
     ///   mu Z peak_y when it lies outside, so |F_x| <= mu Z peak_x, |F_y| <= mu Z peak_y. The
-    ///   combined slip force alone always lies inside, so the cap acts only when the damping or
-    ///   rolling-resistance terms push the total outside.
+    ///   combined slip force alone always lies inside, so the cap acts only when the damping
+    ///   terms push the total outside.
+    ///
+    /// Rolling resistance is not a force here but a moment on the wheel
+    /// ([`rolling_resistance_moment_nm`]).
     ///
     /// `fz_n <= 0` (or NaN) means the wheel is off the ground: zero forces, and the deflections
     /// reset to zero (the unloaded patch springs back). `mu <= 0` gives zero forces.
@@ -132,11 +157,8 @@ impl TransientSlip {
             );
             let damping_ns_per_m = params.low_speed_damping_ns_per_m
                 * low_speed_weight(rw.abs().max(vx.abs()), params.low_speed_threshold_mps);
-            let rolling_n = params.rolling_resistance_coefficient
-                * fz_n
-                * (vx / ROLLING_RESISTANCE_SMOOTHING_MPS).tanh();
             cap_to_friction_ellipse(
-                mu_z * nx + damping_ns_per_m * (rw - vx) - rolling_n,
+                mu_z * nx + damping_ns_per_m * (rw - vx),
                 mu_z * ny - damping_ns_per_m * vy,
                 mu_z * params.longitudinal.peak_normalized_force(),
                 mu_z * params.lateral.peak_normalized_force(),
@@ -420,15 +442,17 @@ mod tests {
     }
 
     #[test]
-    fn rolling_resistance_opposes_motion() {
+    fn rolling_resistance_is_a_moment_against_the_rolling() {
         let mut p = params();
         p.rolling_resistance_coefficient = 0.015;
-        // Free rolling at steady state: only rolling resistance, 0.015 * 3000 * tanh(100).
+        // 0.015 · 3000 N · 0.3 m against a wheel rolling forward at 10 m/s.
+        let m = rolling_resistance_moment_nm(&p, FZ_N, 0.3, 10.0);
+        assert!(close(m, -13.5 * 100.0_f64.tanh(), 1e-12), "{m}");
+        assert!(rolling_resistance_moment_nm(&p, FZ_N, 0.3, -10.0) > 13.4);
+        assert_eq!(rolling_resistance_moment_nm(&p, FZ_N, 0.3, 0.0), 0.0);
+        assert_eq!(rolling_resistance_moment_nm(&p, 0.0, 0.3, 10.0), 0.0);
+        // The tyre force itself has no rolling-resistance term: free rolling gives none.
         let f = TransientSlip::default().step(&p, MU, FZ_N, kin(10.0, 10.0, 0.0), f64::INFINITY);
-        assert!(close(f.fx_n, -45.0 * 100.0_f64.tanh(), 1e-12), "{f:?}");
-        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(-10.0, -10.0, 0.0), f64::INFINITY);
-        assert!(f.fx_n > 44.0);
-        let f = TransientSlip::default().step(&p, MU, FZ_N, kin(0.0, 0.0, 0.0), f64::INFINITY);
         assert_eq!(f.fx_n, 0.0);
     }
 
