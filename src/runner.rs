@@ -40,6 +40,9 @@ pub fn run_one(
     on_steps: &(dyn Fn(u64) + Sync),
 ) -> Result<Summary, AppError> {
     let scenario = Scenario::load(&spec.scenario, &spec.overrides)?;
+    for warning in &scenario.warnings {
+        eprintln!("warning: {}: {warning}", spec.scenario.display());
+    }
     let sim = Simulation::new(&scenario)?;
     std::fs::create_dir_all(&spec.out).map_err(AppError::io(&spec.out))?;
     let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;

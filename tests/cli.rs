@@ -358,6 +358,31 @@ fn scenario_errors() {
     ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
 
+    // Suspicious but valid values: a warning on stderr, and the run goes on.
+    let out = run(&good.replace("mu = 0.8", "mu = 2.0").replace(
+        "duration_s = 0.1",
+        "duration_s = 0.1\nlog_every_s = 0.0125\ncontrol_period_s = 0.001",
+    ));
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning") && stderr.contains("friction.mu = 2"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("log_every_s = 0.0125 is not a multiple"),
+        "{stderr}"
+    );
+    let out = run(&good.replace(
+        "points = [[0.0, 0.0]]",
+        "points = [[0.0, 0.0], [0.1, 90.0]]",
+    ));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("km/h"));
+    assert_one_line_error(
+        &run(&good.replace("duration_s = 0.1", "duration_s = 1e30")),
+        &["s.toml", "duration_s", "never end"],
+    );
+
     // A control period outside [1e-5, 0.005] s gives nonsense: refused with the range.
     assert_one_line_error(
         &run(&good.replace(

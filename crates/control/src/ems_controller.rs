@@ -154,7 +154,11 @@ impl EmsConfig {
             (Some(m), Some(st)) => {
                 return Err(FieldError::new(
                     "controller.method",
-                    format!("{m:?} with strategy {st:?}"),
+                    format!(
+                        "\"{}\" with strategy \"{}\"",
+                        format!("{m:?}").to_lowercase(),
+                        format!("{st:?}").to_lowercase()
+                    ),
                     "give a method or a strategy, not both",
                 ));
             }
@@ -201,13 +205,9 @@ impl EmsConfig {
 
     /// Checks the configuration against a vehicle with `motors` driven wheels.
     pub fn validate(&self, motors: Option<usize>) -> Result<(), FieldError> {
-        self.gains.validate().map_err(|e| {
-            FieldError::new(
-                "controller.gains",
-                format!("{:?}", self.gains),
-                e.to_string(),
-            )
-        })?;
+        self.gains
+            .validate()
+            .map_err(|e| e.prefixed("controller.gains"))?;
         let rules = self.rules()?;
         if let RatiosConfig::Fixed(k) = &rules.ratios {
             if let Some(n) = motors

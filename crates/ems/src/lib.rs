@@ -29,3 +29,9 @@ impl EmsError {
         }
     }
 }
+
+impl From<evsim_vehicle::FieldError> for EmsError {
+    fn from(e: evsim_vehicle::FieldError) -> Self {
+        Self::invalid(format!("{} = {}", e.field, e.value), e.reason)
+    }
+}

@@ -6,6 +6,9 @@
 //! Speeds are at the wheel side (ω_r = v_ref / r, ω_a of (15)) in rad/s, torques at the wheels
 //! in N·m, inertias in kg·m².
 
+use evsim_vehicle::FieldError;
+use evsim_vehicle::error::check_positive;
+
 use crate::EmsError;
 
 /// J_n of Section VI-A in kg·m².
@@ -65,25 +68,17 @@ impl Default for OuterGains {
 
 impl OuterGains {
     /// The premises of Proposition 4: J_n, τ_f, τ_w, K_w finite and > 0, K_f in (0, 1).
-    pub fn validate(&self) -> Result<(), EmsError> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         for (name, value) in [
             ("j_n_kgm2", self.j_n_kgm2),
             ("tau_f_s", self.tau_f_s),
             ("k_w", self.k_w),
             ("tau_w_s", self.tau_w_s),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(EmsError::invalid(
-                    format!("{name} = {value}"),
-                    "must be a finite number > 0",
-                ));
-            }
+            check_positive(name, value)?;
         }
         if !(self.k_f > 0.0 && self.k_f < 1.0) {
-            return Err(EmsError::invalid(
-                format!("k_f = {}", self.k_f),
-                "must lie in (0, 1)",
-            ));
+            return Err(FieldError::new("k_f", self.k_f, "must lie in (0, 1)"));
         }
         Ok(())
     }

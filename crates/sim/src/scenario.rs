@@ -336,6 +336,11 @@ impl SpeedReference {
         v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
     }
 
+    /// Highest speed of the points, m/s.
+    pub fn max_speed_mps(&self) -> f64 {
+        self.points.iter().map(|p| p.1).fold(0.0, f64::max)
+    }
+
     /// Time of the last point, s.
     pub fn end_s(&self) -> f64 {
         self.points.last().map_or(0.0, |p| p.0)
@@ -492,6 +497,8 @@ pub struct ResolvedScenario {
     pub steer_schedule: Option<SteerSchedule>,
     /// Duration, s.
     pub duration_s: f64,
+    /// Suspicious but valid values, one line each (the CLI prints them as warnings).
+    pub warnings: Vec<String>,
 }
 
 impl Scenario {
@@ -652,6 +659,18 @@ impl Scenario {
             }
         };
         positive("duration_s", duration_s)?;
+        if duration_s / self.control_period_s > MAX_STEPS {
+            return Err(SimError::invalid(
+                file,
+                "duration_s",
+                duration_s,
+                format!(
+                    "{:.1e} steps of {} s would never end (at most {MAX_STEPS:.0e})",
+                    duration_s / self.control_period_s,
+                    self.control_period_s
+                ),
+            ));
+        }
         if let Reference::AlongPath(r) = &reference
             && r.speed_at(0.0) <= 0.0
             && self.initial_speed_mps == 0.0
@@ -663,6 +682,7 @@ impl Scenario {
                 "a vehicle starting at rest would never move: give a speed > 0 at s = 0 or an initial_speed_mps",
             ));
         }
+        let warnings = self.warnings(&reference, duration_s);
         let name = self.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
@@ -677,10 +697,65 @@ impl Scenario {
             path,
             steer_schedule,
             duration_s,
+            warnings,
             scenario: self,
         })
     }
+
+    /// Suspicious but valid values, one line each.
+    fn warnings(&self, reference: &Reference, duration_s: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        let mus = std::iter::once(("friction.mu".to_string(), self.friction.mu)).chain(
+            self.friction
+                .windows
+                .iter()
+                .enumerate()
+                .map(|(i, w)| (format!("friction.windows[{}].mu", i + 1), w.mu)),
+        );
+        for (field, mu) in mus {
+            if mu > SUSPICIOUS_MU {
+                out.push(format!(
+                    "{field} = {mu}: above {SUSPICIOUS_MU}, more than any tyre on any road gives"
+                ));
+            }
+        }
+        if let Reference::Time(r) = reference {
+            let top = r.max_speed_mps();
+            if top > SUSPICIOUS_SPEED_MPS {
+                out.push(format!(
+                    "reference: top speed {top} m/s ({:.0} km/h): are the speeds in km/h?",
+                    top * 3.6
+                ));
+            }
+        }
+        let periods = self.log_every_s / self.control_period_s;
+        if (periods - periods.round()).abs() > 1e-9 * periods {
+            out.push(format!(
+                "log_every_s = {} is not a multiple of control_period_s = {}: logged every {} periods ({} s)",
+                self.log_every_s,
+                self.control_period_s,
+                periods.round(),
+                periods.round() * self.control_period_s
+            ));
+        }
+        let steps = duration_s / self.control_period_s;
+        if steps > SUSPICIOUS_STEPS {
+            out.push(format!(
+                "duration_s = {duration_s}: {steps:.1e} steps, days of wall time at a few µs each"
+            ));
+        }
+        out
+    }
 }
+
+/// Road friction above this is suspicious (dry asphalt gives about 1.0–1.2).
+const SUSPICIOUS_MU: f64 = 1.5;
+/// A reference faster than this looks like km/h in an m/s column, m/s (252 km/h).
+const SUSPICIOUS_SPEED_MPS: f64 = 70.0;
+/// A run of more steps than this will take days, steps.
+const SUSPICIOUS_STEPS: f64 = 1e10;
+/// A run of more steps than this would take years: refused, steps.
+const MAX_STEPS: f64 = 1e12;
 
 #[cfg(test)]
 mod tests {
