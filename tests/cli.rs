@@ -357,6 +357,27 @@ fn scenario_errors() {
         "nokey",
     ]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
+    // A bad value from an override is blamed on the override, not on the file.
+    let set = |assignment: &str| {
+        evsim(&[
+            "run",
+            file.to_str().unwrap_or_default(),
+            "--out",
+            out_dir.to_str().unwrap_or_default(),
+            "--quiet",
+            "--set",
+            assignment,
+        ])
+    };
+    assert_one_line_error(&set("friction.mu=abc"), &["--set friction.mu=abc", "f64"]);
+    assert_one_line_error(
+        &set("friction.mu=-1"),
+        &["--set friction.mu=-1", "field `friction.mu` = -1"],
+    );
+    assert_one_line_error(
+        &set("vehicle_overrides=[\"motors.rear.r_a_ohm = -1\"]"),
+        &["vehicle override `motors.rear.r_a_ohm = -1`", "> 0"],
+    );
 
     // Suspicious but valid values: a warning on stderr, and the run goes on.
     let out = run(&good.replace("mu = 0.8", "mu = 2.0").replace(

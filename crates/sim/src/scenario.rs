@@ -521,27 +521,40 @@ impl Scenario {
             file: file.to_path_buf(),
             message,
         };
-        let scenario: Scenario = if overrides.is_empty() {
-            toml::from_str(text)
-                .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?
-        } else {
+        // The file alone first, so that its own errors carry their line.
+        let mut scenario: Scenario = toml::from_str(text)
+            .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?;
+        if !overrides.is_empty() {
             let mut table: toml::Table = toml::from_str(text)
                 .map_err(|e| parse_err(evsim_vehicle::toml_error_message(text, &e)))?;
+            // One at a time, so that a bad value is blamed on the override that set it.
             for assignment in overrides {
-                evsim_vehicle::apply_toml_override(&mut table, assignment).map_err(|reason| {
-                    SimError::Override {
-                        assignment: assignment.clone(),
-                        reason,
-                    }
-                })?;
+                let blame = |reason: String| SimError::Override {
+                    assignment: assignment.clone(),
+                    reason,
+                };
+                evsim_vehicle::apply_toml_override(&mut table, assignment).map_err(blame)?;
+                scenario = toml::Value::Table(table.clone())
+                    .try_into()
+                    .map_err(|e: toml::de::Error| blame(e.message().replace('\n', " ")))?;
             }
-            toml::Value::Table(table)
-                .try_into()
-                .map_err(|e: toml::de::Error| {
-                    parse_err(format!("after --set: {}", e.message().replace('\n', " ")))
-                })?
-        };
-        scenario.resolve(file)
+        }
+        scenario.resolve(file).map_err(|e| {
+            if let SimError::Invalid {
+                field,
+                value,
+                reason,
+                ..
+            } = &e
+                && let Some(assignment) = evsim_vehicle::override_setting(overrides, field)
+            {
+                return SimError::Override {
+                    assignment: assignment.to_string(),
+                    reason: format!("field `{field}` = {value}: {reason}"),
+                };
+            }
+            e
+        })
     }
 
     fn resolve(self, file: &Path) -> Result<ResolvedScenario, SimError> {

@@ -68,6 +68,14 @@ pub fn check_non_negative(field: &str, value: f64) -> Result<(), FieldError> {
 /// Everything that can go wrong while loading or validating a vehicle.
 #[derive(Debug, thiserror::Error)]
 pub enum VehicleError {
+    /// A `key = value` override of the parameter file set a bad value.
+    #[error("vehicle override `{assignment}`: {reason}")]
+    Override {
+        /// The override as given.
+        assignment: String,
+        /// What is wrong with the value it set.
+        reason: String,
+    },
     /// The file could not be read.
     #[error("{}: cannot read file: {source}", file.display())]
     Io {

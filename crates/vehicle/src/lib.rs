@@ -15,5 +15,5 @@ pub use model::{
     AxleGeometry, JointKind, JointModel, LinkModel, SteerJoint, VehicleModel, WheelModel,
     default_params_path,
 };
-pub use overrides::apply_toml_override;
+pub use overrides::{apply_toml_override, override_setting};
 pub use params::{AeroParams, VehicleParams, WheelParams, toml_error_message};

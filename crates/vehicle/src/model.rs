@@ -200,6 +200,8 @@ impl VehicleModel {
             file: urdf.to_path_buf(),
             message: e.to_string().replace('\n', " "),
         })?;
+        // The URDF's own defects first: a missing parameter file must not hide them.
+        compile_links(&robot).map_err(|e| e.in_file(urdf))?;
         let params = VehicleParams::load(&params_path, overrides)?;
         Self::compile(&robot, urdf, &params, &params_path)
     }
@@ -466,6 +468,19 @@ fn compile_links(robot: &urdf_rs::Robot) -> Result<Vec<LinkModel>, FieldError> {
             "none",
             "the URDF has no links",
         ));
+    }
+    // Every joint's links must exist (before the root is looked for, which a missing child
+    // would confuse).
+    for joint in &robot.joints {
+        for (end, name) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+            if !robot.links.iter().any(|l| &l.name == name) {
+                return Err(FieldError::new(
+                    format!("joint[{}].{end}", joint.name),
+                    format!("\"{name}\""),
+                    "no such link in the URDF",
+                ));
+            }
+        }
     }
     // The root is the one link that is no joint's child.
     let roots: Vec<&urdf_rs::Link> = robot

@@ -1,6 +1,18 @@
 //! `key=value` overrides of TOML files (`evsim run --set`, a scenario's `vehicle_overrides`):
 //! parameter sweeps without copies of the files.
 
+/// The last of `overrides` that sets `field` (a dotted path, possibly with `[i]` indices) or a
+/// table or list that holds it: the one to blame for a bad value there.
+pub fn override_setting<'a>(overrides: &'a [String], field: &str) -> Option<&'a str> {
+    overrides.iter().rev().map(String::as_str).find(|a| {
+        let key = a.split('=').next().unwrap_or("").trim();
+        !key.is_empty()
+            && field
+                .strip_prefix(key)
+                .is_some_and(|rest| rest.is_empty() || rest.starts_with(['.', '[']))
+    })
+}
+
 /// Sets `a.b.c = value` in a TOML table; `value` is read as TOML, or as a string if it is not.
 /// Returns the reason when the assignment cannot be applied.
 pub fn apply_toml_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
@@ -31,6 +43,24 @@ pub fn apply_toml_override(table: &mut toml::Table, assignment: &str) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_override_that_sets_a_field_is_found() {
+        let o = vec![
+            "friction.mu = 0.3".to_string(),
+            "friction.windows = []".to_string(),
+        ];
+        assert_eq!(
+            override_setting(&o, "friction.mu"),
+            Some("friction.mu = 0.3")
+        );
+        assert_eq!(
+            override_setting(&o, "friction.windows[2].mu"),
+            Some("friction.windows = []")
+        );
+        assert_eq!(override_setting(&o, "friction.must"), None);
+        assert_eq!(override_setting(&o, "duration_s"), None);
+    }
 
     #[test]
     fn overrides_set_nested_values() {

@@ -242,6 +242,12 @@ impl VehicleParams {
                         })
                 })?;
         params.validate().map_err(|e| {
+            if let Some(assignment) = crate::override_setting(overrides, &e.field) {
+                return VehicleError::Override {
+                    assignment: assignment.to_string(),
+                    reason: e.to_string(),
+                };
+            }
             let file = layers
                 .iter()
                 .find(|l| sets(&l.table, &e.field))
