@@ -156,11 +156,30 @@ enum WhichArg {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    let json = cli.command.json();
+    match run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
+            // A script that asked for JSON gets the error as JSON on stdout too.
+            if json {
+                println!("{}", serde_json::json!({ "error": e.to_string() }));
+            }
             ExitCode::FAILURE
+        }
+    }
+}
+
+impl Command {
+    /// Whether the command was asked for JSON output.
+    fn json(&self) -> bool {
+        match self {
+            Self::Vehicle { json, .. }
+            | Self::Optimality { json, .. }
+            | Self::Passivity { json, .. }
+            | Self::Bench { json, .. } => *json,
+            Self::Reproduce { .. } | Self::Run { .. } => false,
         }
     }
 }

@@ -213,6 +213,17 @@ fn run_writes_timeseries_and_summary_that_agree() {
 fn missing_urdf() {
     let out = evsim(&["vehicle", "/nonexistent/car.urdf"]);
     assert_one_line_error(&out, &["/nonexistent/car.urdf", "cannot read"]);
+    // With --json the error is also JSON on stdout.
+    let out = evsim(&["vehicle", "/nonexistent/car.urdf", "--json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("/nonexistent/car.urdf"),
+        "{v}"
+    );
 }
 
 #[test]
