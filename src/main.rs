@@ -268,10 +268,16 @@ fn run_command(command: Command) -> Result<(), AppError> {
             out,
             json,
         } => {
+            // Without --out, the run's files go to a temporary folder that is removed after.
+            let temporary = out.is_none();
             let out = out.unwrap_or_else(|| {
                 std::env::temp_dir().join(format!("evsim-bench-{}", std::process::id()))
             });
-            let r = evsim::bench::bench(&scenario, &overrides, &out)?;
+            let r = evsim::bench::bench(&scenario, &overrides, &out);
+            if temporary {
+                let _ = std::fs::remove_dir_all(&out);
+            }
+            let r = r?;
             if json {
                 let text = serde_json::to_string_pretty(&r)
                     .map_err(|e| AppError::Internal(e.to_string()))?;

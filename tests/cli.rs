@@ -25,12 +25,27 @@ fn json_of(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// A fresh scratch folder for one test.
-fn scratch(name: &str) -> PathBuf {
+/// A fresh scratch folder for one test, removed when the test ends.
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("evsim-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-    dir
+    Scratch(dir)
 }
 
 fn write(path: &Path, text: &str) {
@@ -514,7 +529,8 @@ fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
 #[test]
 fn a_runaway_wheel_stops_the_run() {
     // Test 1's Method 1 without its drive limits winds the rear wheel up on the ice.
-    let out_dir = scratch("runaway").join("out");
+    let dir = scratch("runaway");
+    let out_dir = dir.join("out");
     let out = evsim(&[
         "run",
         repo()
@@ -543,7 +559,8 @@ fn a_runaway_wheel_stops_the_run() {
 
 #[test]
 fn an_empty_battery_stops_the_run() {
-    let out_dir = scratch("battery").join("out");
+    let dir = scratch("battery");
+    let out_dir = dir.join("out");
     let out = evsim(&[
         "run",
         repo()

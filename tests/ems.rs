@@ -140,6 +140,7 @@ fn two_motor_vehicle_runs_the_double_layer_ems() {
     let k: Vec<f64> = sim.state().wheels.iter().map(|w| w.command.k).collect();
     assert!((k[0] + k[1] - 1.0).abs() < 1e-9 && k[2] == 0.0, "{k:?}");
     assert_eq!(sim.state().wheels[2].motor.torque_nm, 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

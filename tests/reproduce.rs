@@ -89,4 +89,5 @@ fn reproduce_all_writes_the_report_and_reproduces_the_orderings() {
                 && out.join(run).join("summary.json").exists()
         );
     }
+    let _ = std::fs::remove_dir_all(&out);
 }

@@ -9,6 +9,7 @@ use evsim_vehicle::VehicleModel;
 use crate::ems_controller::{EmsConfig, EmsController};
 use crate::observation::{MotorCommand, Observation};
 use evsim_vehicle::FieldError;
+use evsim_vehicle::error::check_non_negative;
 
 fn default_kp() -> f64 {
     200.0
@@ -54,9 +55,7 @@ impl ControllerConfig {
                 ("controller.kp_nm_per_mps", kp_nm_per_mps),
                 ("controller.ki_nm_per_m", ki_nm_per_m),
             ] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(FieldError::new(field, v, "must be a finite number >= 0"));
-                }
+                check_non_negative(field, v)?;
             }
         }
         Ok(())

@@ -10,6 +10,7 @@ use evsim_control::driver::{DriverConfig, SteerSchedule};
 use evsim_control::steering::SteeringConfig;
 use evsim_road::{PathConfig, Region};
 use evsim_vehicle::FieldError;
+use evsim_vehicle::error::{check_non_negative, check_positive};
 
 use crate::error::SimError;
 use crate::world::{PhysicsSettings, Surface};
@@ -215,16 +216,7 @@ impl FrictionMap {
 impl FrictionConfig {
     fn compile(&self, file: &Path) -> Result<FrictionMap, SimError> {
         let check_mu = |field: &str, mu: f64| {
-            if mu.is_finite() && mu >= 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::invalid(
-                    file,
-                    field,
-                    mu,
-                    "must be a finite number >= 0",
-                ))
-            }
+            check_non_negative(field, mu).map_err(|e| SimError::field(file, e))
         };
         check_mu("friction.mu", self.mu)?;
         let mut windows = Vec::with_capacity(self.windows.len());
@@ -559,18 +551,8 @@ impl Scenario {
 
     fn resolve(self, file: &Path) -> Result<ResolvedScenario, SimError> {
         let dir = file.parent().unwrap_or(Path::new("."));
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::invalid(
-                    file,
-                    field,
-                    v,
-                    "must be a finite number > 0",
-                ))
-            }
-        };
+        let positive =
+            |field: &str, v: f64| check_positive(field, v).map_err(|e| SimError::field(file, e));
         positive("control_period_s", self.control_period_s)?;
         if !(MIN_CONTROL_PERIOD_S..=MAX_CONTROL_PERIOD_S).contains(&self.control_period_s) {
             return Err(SimError::invalid(
@@ -591,14 +573,7 @@ impl Scenario {
                 "must be >= control_period_s",
             ));
         }
-        if !(self.payload_kg.is_finite() && self.payload_kg >= 0.0) {
-            return Err(SimError::invalid(
-                file,
-                "payload_kg",
-                self.payload_kg,
-                "must be a finite number >= 0",
-            ));
-        }
+        check_non_negative("payload_kg", self.payload_kg).map_err(|e| SimError::field(file, e))?;
         if !self.initial_speed_mps.is_finite() {
             return Err(SimError::invalid(
                 file,
