@@ -47,6 +47,9 @@ pub enum AppError {
     /// A broken invariant (a bug, not bad input).
     #[error("internal error: {0}")]
     Internal(String),
+    /// The run was interrupted (SIGINT); what it logged until then is in its folder.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl AppError {

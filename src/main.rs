@@ -114,6 +114,9 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Clear a non-empty output folder first (otherwise it is refused).
+        #[arg(long)]
+        force: bool,
     },
     /// Measure a full run (default: Test 2's NEDC with S3, the proposed EMS) against the bare
     /// rapier step of the same scene: wall time, real-time factor, µs per step, overhead, peak
@@ -136,7 +139,7 @@ enum Command {
     Run {
         /// The scenario TOML file.
         scenario: PathBuf,
-        /// Output folder (created if missing).
+        /// Output folder (created if missing; refused if it holds files, unless --force).
         #[arg(long)]
         out: PathBuf,
         /// Override a scenario value, e.g. `--set controller.kind=coast` (TOML value syntax).
@@ -145,6 +148,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Clear a non-empty output folder first.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -158,8 +164,16 @@ enum WhichArg {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let json = cli.command.json();
+    // SIGINT stops every run at its next step; each writes its summary and what it logged.
+    // Without a handler (it could not be installed) SIGINT kills the process as usual, and
+    // the files left are the `.partial` ones.
+    let _ = ctrlc::set_handler(evsim_sim::app::request_interrupt);
     match run(cli) {
         Ok(code) => code,
+        Err(AppError::Interrupted) => {
+            eprintln!("interrupted: the files written so far are complete up to the last step");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             // A script that asked for JSON gets the error as JSON on stdout too.
@@ -318,7 +332,9 @@ fn run_command(command: Command) -> Result<(), AppError> {
             scenarios,
             quick,
             quiet,
+            force,
         } => {
+            evsim::runner::prepare_out_dir(&out, force)?;
             let which = match which {
                 WhichArg::Test1 => Which::Test1,
                 WhichArg::Test2 => Which::Test2,
@@ -340,7 +356,10 @@ fn run_command(command: Command) -> Result<(), AppError> {
             out,
             overrides,
             quiet,
-        } => run_scenario(&scenario, &out, &overrides, quiet).map(|summary| {
+            force,
+        } => {
+            evsim::runner::prepare_out_dir(&out, force)?;
+            run_scenario(&scenario, &out, &overrides, quiet).map(|summary| {
             println!(
                 "{}: {:.2} Wh over {:.1} m along the path in {:.1} s (real-time factor {:.0}); wrote {}",
                 summary.scenario,
@@ -350,7 +369,8 @@ fn run_command(command: Command) -> Result<(), AppError> {
                 summary.real_time_factor,
                 out.display()
             );
-        }),
+        })
+        }
     }
 }
 

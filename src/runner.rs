@@ -3,8 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use evsim_sim::SimError;
 use evsim_sim::app::run_headless;
-use evsim_sim::output::{Summary, TimeSeriesWriter};
+use evsim_sim::output::{Summary, TimeSeriesWriter, write_failed_summary};
 use evsim_sim::{Scenario, Simulation};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -39,6 +40,25 @@ pub fn run_one(
     bar: &ProgressBar,
     on_steps: &(dyn Fn(u64) + Sync),
 ) -> Result<Summary, AppError> {
+    let result = run_unchecked(spec, bar, on_steps);
+    // A run that could not run, or failed while running, still leaves a summary that says so.
+    if let Err(e) = &result
+        && !matches!(
+            e,
+            AppError::Interrupted | AppError::Sim(SimError::Diverged { .. })
+        )
+        && std::fs::create_dir_all(&spec.out).is_ok()
+    {
+        let _ = write_failed_summary(&spec.out.join("summary.json"), &spec.label, &e.to_string());
+    }
+    result
+}
+
+fn run_unchecked(
+    spec: &RunSpec,
+    bar: &ProgressBar,
+    on_steps: &(dyn Fn(u64) + Sync),
+) -> Result<Summary, AppError> {
     let scenario = Scenario::load(&spec.scenario, &spec.overrides)?;
     for warning in &scenario.warnings {
         eprintln!("warning: {}: {warning}", spec.scenario.display());
@@ -62,8 +82,25 @@ pub fn run_one(
     summary.write(&spec.out.join("summary.json"))?;
     match sim.divergence() {
         Some(e) => Err(e.into()),
+        None if sim.state().interrupted => Err(AppError::Interrupted),
         None => Ok(summary),
     }
+}
+
+/// Prepares an output folder: created if missing; one that holds files is refused, or with
+/// `force` cleared first, so that no stale file stays beside new ones.
+pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), AppError> {
+    let non_empty = std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
+    if non_empty {
+        if !force {
+            return Err(AppError::Usage(format!(
+                "{}: the output folder is not empty; give --force to clear it first",
+                out.display()
+            )));
+        }
+        std::fs::remove_dir_all(out).map_err(AppError::io(out))?;
+    }
+    std::fs::create_dir_all(out).map_err(AppError::io(out))
 }
 
 /// Runs every spec, in parallel across the cores (rayon), with one bar per run and an overall

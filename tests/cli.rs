@@ -342,6 +342,7 @@ fn scenario_errors() {
             "--out",
             out_dir.to_str().unwrap_or_default(),
             "--quiet",
+            "--force",
         ])
     };
     let good = "vehicle = \"VEHICLE\"\nduration_s = 0.1\n[reference]\npoints = [[0.0, 0.0]]\n[friction]\nmu = 0.8\n[controller]\nkind = \"coast\"\n";
@@ -379,6 +380,7 @@ fn scenario_errors() {
         "--out",
         out_dir.to_str().unwrap_or_default(),
         "--quiet",
+        "--force",
         "--set",
         "nokey",
     ]);
@@ -391,6 +393,7 @@ fn scenario_errors() {
             "--out",
             out_dir.to_str().unwrap_or_default(),
             "--quiet",
+            "--force",
             "--set",
             assignment,
         ])
@@ -508,7 +511,7 @@ fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
     assert_one_line_error(&out, &["rollover", "roll"]);
     let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
     let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-    assert_eq!(summary["status"], "stopped", "{summary}");
+    assert_eq!(summary["status"], "diverged", "{summary}");
     let t_roll = summary["rollover"]["t_s"].as_f64().unwrap_or(f64::NAN);
     let t_lift = summary["wheel_lift"]["t_s"].as_f64().unwrap_or(f64::NAN);
     // The inner (left) front wheel lifts first, then the vehicle rolls over, well before 5 s.
@@ -548,7 +551,7 @@ fn a_runaway_wheel_stops_the_run() {
     assert_one_line_error(&out, &["wheel 3 ran away", "150 m/s"]);
     let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
     let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-    assert_eq!(summary["status"], "stopped", "{summary}");
+    assert_eq!(summary["status"], "diverged", "{summary}");
     assert!(
         summary["stop_reason"]
             .as_str()
@@ -695,4 +698,108 @@ fn readme_documents_every_output_column_with_its_unit() {
             None => panic!("README's column table lacks {name}"),
         }
     }
+}
+
+#[test]
+fn sigint_stops_a_run_cleanly_with_exit_130() {
+    let dir = scratch("sigint");
+    let out_dir = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_evsim"))
+        .args(["run", "--quiet", "--out"])
+        .arg(&out_dir)
+        .arg(repo().join("scenarios/test2.toml"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run evsim: {e}"));
+    // Wait until it has logged something, then interrupt it mid-run.
+    let partial = out_dir.join("timeseries.csv.partial");
+    for _ in 0..200 {
+        if std::fs::metadata(&partial).is_ok_and(|m| m.len() > 50_000) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    assert!(killed.is_ok_and(|s| s.success()));
+    let out = child.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(summary["status"], "interrupted", "{summary}");
+    let t_end = summary["duration_s"].as_f64().unwrap_or(f64::NAN);
+    assert!(t_end > 0.0 && t_end < 1180.0, "{summary}");
+    // The time series is whole: every row complete, the last one at the stop, no partial file.
+    let series = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap_or_default();
+    let mut lines = series.lines();
+    let width = lines.next().map_or(0, |h| h.split(',').count());
+    let rows: Vec<&str> = lines.collect();
+    assert!(rows.len() > 10 && rows.iter().all(|r| r.split(',').count() == width));
+    let last_t: f64 = rows
+        .last()
+        .and_then(|r| r.split(',').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(f64::NAN);
+    assert!((last_t - t_end).abs() < 1e-9, "{last_t} vs {t_end}");
+    let left: Vec<_> = std::fs::read_dir(&out_dir)
+        .map(|d| d.filter_map(Result::ok).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert_eq!(left.len(), 2, "{left:?}");
+}
+
+#[test]
+fn a_non_empty_output_folder_is_refused_unless_forced() {
+    let dir = scratch("force");
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{e}"));
+    write(&out_dir.join("stale.txt"), "from an earlier run");
+    let scenario = repo().join("scenarios/accelerate.toml");
+    let run = |force: bool| {
+        let mut args = vec![
+            "run",
+            scenario.to_str().unwrap_or_default(),
+            "--out",
+            out_dir.to_str().unwrap_or_default(),
+            "--quiet",
+            "--set",
+            "duration_s=0.5",
+        ];
+        if force {
+            args.push("--force");
+        }
+        evsim(&args)
+    };
+    assert_one_line_error(&run(false), &["not empty", "--force"]);
+    assert!(out_dir.join("stale.txt").exists());
+    assert!(run(true).status.success());
+    assert!(!out_dir.join("stale.txt").exists());
+    assert!(out_dir.join("summary.json").exists() && out_dir.join("timeseries.csv").exists());
+    // A run that cannot start still leaves a summary that says so.
+    let bad = evsim(&[
+        "run",
+        scenario.to_str().unwrap_or_default(),
+        "--out",
+        out_dir.to_str().unwrap_or_default(),
+        "--quiet",
+        "--force",
+        "--set",
+        "friction.mu=-1",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    assert_eq!(summary["status"], "failed", "{summary}");
+    assert!(
+        summary["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("friction.mu")
+    );
 }

@@ -2,6 +2,8 @@
 //! `update`, so the step is fixed and deterministic (no wall clock, no window, no renderer).
 //! bevy is built without `multi_threaded`, so the schedule runs on the single-threaded executor.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy::app::{App, Update};
 use bevy::ecs::prelude::*;
 use bevy::ecs::schedule::Schedules;
@@ -17,13 +19,30 @@ struct Running {
     error: Option<SimError>,
 }
 
+/// Set by a signal handler (SIGINT): every running simulation stops at its next step.
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// Asks every running simulation to stop at its next step (for a SIGINT handler).
+pub fn request_interrupt() {
+    INTERRUPT.store(true, Ordering::Relaxed);
+}
+
+/// Whether an interrupt was requested.
+pub fn interrupt_requested() -> bool {
+    INTERRUPT.load(Ordering::Relaxed)
+}
+
 /// The one system: a thin wrapper over [`Simulation::step`] and the logger.
 fn step_system(mut run: ResMut<Running>) {
     let run = &mut *run;
     if run.error.is_some() || run.sim.finished() {
         return;
     }
-    run.sim.step();
+    if interrupt_requested() {
+        run.sim.interrupt();
+    } else {
+        run.sim.step();
+    }
     if let Some(log) = &mut run.log
         && let Err(e) = log.maybe_write(&run.sim)
     {
@@ -32,10 +51,11 @@ fn step_system(mut run: ResMut<Running>) {
 }
 
 /// Runs `sim` to its end in a headless bevy app, writing the time series if given and calling
-/// `progress(steps_done)` every `progress_every` steps. A run that stops early (it diverged or
-/// rolled over) is returned as it stopped, with its time series flushed: the caller reads
-/// [`Simulation::divergence`], writes its summary and reports the failure. An error is a
-/// failure to write the time series.
+/// `progress(steps_done)` every `progress_every` steps. A run that stops early (it diverged,
+/// rolled over, or was interrupted by [`request_interrupt`]) is returned as it stopped, with
+/// its time series complete up to its last step: the caller reads [`Simulation::divergence`]
+/// and the run state, writes its summary and reports the failure. An error is a failure to
+/// write the time series.
 pub fn run_headless(
     sim: Simulation,
     mut log: Option<TimeSeriesWriter>,

@@ -244,7 +244,11 @@ pub fn columns(sim: &Simulation) -> Vec<String> {
 
 /// Writes `timeseries.csv` rows at a fixed interval of steps.
 pub struct TimeSeriesWriter {
+    /// The file being written, renamed to `path` by [`TimeSeriesWriter::finish`].
+    partial: PathBuf,
     path: PathBuf,
+    /// The step of the last row written.
+    last_step: Option<u64>,
     writer: csv::Writer<BufWriter<File>>,
     every_steps: u64,
     layout: Vec<ColumnRef>,
@@ -252,10 +256,13 @@ pub struct TimeSeriesWriter {
 }
 
 impl TimeSeriesWriter {
-    /// Creates the file and writes the header of `sim`'s columns.
+    /// Creates the file and writes the header of `sim`'s columns. It is written as
+    /// `path` + `.partial` and renamed to `path` by [`TimeSeriesWriter::finish`], so a run
+    /// that was killed never leaves a file that looks finished.
     pub fn create(path: &Path, sim: &Simulation, every_steps: u64) -> Result<Self, SimError> {
-        let file = File::create(path).map_err(|source| SimError::Io {
-            file: path.to_path_buf(),
+        let partial = partial_name(path);
+        let file = File::create(&partial).map_err(|source| SimError::Io {
+            file: partial.clone(),
             source,
         })?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
@@ -267,7 +274,9 @@ impl TimeSeriesWriter {
                 source,
             })?;
         Ok(Self {
+            partial,
             path: path.to_path_buf(),
+            last_step: None,
             writer,
             every_steps: every_steps.max(1),
             layout,
@@ -278,9 +287,13 @@ impl TimeSeriesWriter {
     /// Writes a row if the simulation is at a logging instant (always at step 0), or has just
     /// finished (so a run that stops early logs its last step).
     pub fn maybe_write(&mut self, sim: &Simulation) -> Result<(), SimError> {
-        if !sim.state().steps.is_multiple_of(self.every_steps) && !sim.finished() {
+        let step = sim.state().steps;
+        if (!step.is_multiple_of(self.every_steps) && !sim.finished())
+            || self.last_step == Some(step)
+        {
             return Ok(());
         }
+        self.last_step = Some(step);
         let csv_err = |source| SimError::Csv {
             file: self.path.clone(),
             source,
@@ -303,6 +316,10 @@ impl TimeSeriesWriter {
     /// Flushes the file.
     pub fn finish(mut self) -> Result<(), SimError> {
         self.writer.flush().map_err(|source| SimError::Io {
+            file: self.partial.clone(),
+            source,
+        })?;
+        std::fs::rename(&self.partial, &self.path).map_err(|source| SimError::Io {
             file: self.path.clone(),
             source,
         })
@@ -333,9 +350,10 @@ impl From<crate::sim::Event> for EventRecord {
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
-    /// `complete`, or `stopped` when the run ended early (see `stop_reason`).
+    /// `complete`; `interrupted` (SIGINT); or `diverged` when it left physics (see
+    /// `stop_reason`). A run that could not run has a summary of its own with `failed`.
     pub status: &'static str,
-    /// Why a stopped run ended (a rollover, a divergence), with the time.
+    /// Why a diverged run ended (a rollover, a runaway wheel, ...), with the time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stop_reason: Option<String>,
     /// Σ∫ p_in dt, Wh (the paper's energy consumption; regeneration counted negative).
@@ -387,7 +405,9 @@ impl Summary {
         Self {
             scenario: name.to_string(),
             status: if st.diverged.is_some() {
-                "stopped"
+                "diverged"
+            } else if st.interrupted {
+                "interrupted"
             } else {
                 "complete"
             },
@@ -426,13 +446,40 @@ impl Summary {
         }
     }
 
-    /// Writes it as pretty JSON.
+    /// Writes it as pretty JSON (atomically: a temporary file renamed into place).
     pub fn write(&self, path: &Path) -> Result<(), SimError> {
-        let io = |source| SimError::Io {
+        let value = serde_json::to_value(self).map_err(|e| SimError::Io {
             file: path.to_path_buf(),
-            source,
-        };
-        let text = serde_json::to_string_pretty(self).map_err(|e| io(std::io::Error::other(e)))?;
-        std::fs::write(path, text + "\n").map_err(io)
+            source: std::io::Error::other(e),
+        })?;
+        write_json(path, &value)
     }
+}
+
+/// The `summary.json` of a run that could not run or failed while running.
+pub fn write_failed_summary(path: &Path, scenario: &str, error: &str) -> Result<(), SimError> {
+    write_json(
+        path,
+        &serde_json::json!({ "scenario": scenario, "status": "failed", "error": error }),
+    )
+}
+
+/// `path` with `.partial` appended.
+fn partial_name(path: &Path) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".partial");
+    PathBuf::from(name)
+}
+
+/// Writes pretty JSON to a temporary file and renames it to `path`.
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), SimError> {
+    let io = |file: &Path| {
+        let file = file.to_path_buf();
+        move |source| SimError::Io { file, source }
+    };
+    let partial = partial_name(path);
+    let text =
+        serde_json::to_string_pretty(value).map_err(|e| io(path)(std::io::Error::other(e)))?;
+    std::fs::write(&partial, text + "\n").map_err(io(&partial))?;
+    std::fs::rename(&partial, path).map_err(io(path))
 }

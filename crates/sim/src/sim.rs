@@ -161,6 +161,8 @@ pub struct RunState {
     pub events: Events,
     /// Why the run stopped early, if it did.
     pub diverged: Option<String>,
+    /// Whether the run was interrupted (SIGINT) before its end.
+    pub interrupted: bool,
 }
 
 /// The driver, its steering system and the wheels they steer.
@@ -381,6 +383,7 @@ impl Simulation {
             stats: RunStats::default(),
             events: Events::default(),
             diverged: None,
+            interrupted: false,
         };
         let buf = Buffers {
             omega_m: vec![0.0; m],
@@ -451,7 +454,14 @@ impl Simulation {
 
     /// Whether the scenario's duration has been simulated, or the run stopped early.
     pub fn finished(&self) -> bool {
-        self.state.steps >= self.state.steps_total || self.state.diverged.is_some()
+        self.state.steps >= self.state.steps_total
+            || self.state.diverged.is_some()
+            || self.state.interrupted
+    }
+
+    /// Stops the run where it is (an interrupt): it counts as finished, not as complete.
+    pub fn interrupt(&mut self) {
+        self.state.interrupted = true;
     }
 
     /// Why the run stopped early, if it did.
