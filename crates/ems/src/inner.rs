@@ -1189,4 +1189,24 @@ mod tests {
         let text = toml::to_string(&Table { rows }).unwrap_or_default();
         assert!(text.contains("gap_pct") && text.contains("p_exact_w"));
     }
+
+    proptest::proptest! {
+        /// The power-minimising and practical ratios lie on the simplex (k_i >= 0, Σ k_i = 1)
+        /// for any positive loads and stiffnesses, speed and torque.
+        #[test]
+        fn ratios_lie_on_the_simplex(
+            ds in proptest::collection::vec(0.5..25.0_f64, 3),
+            z in proptest::collection::vec(10.0..3000.0_f64, 3),
+            vx in 0.0..40.0_f64,
+            ta in -800.0..800.0_f64,
+            practical in proptest::bool::ANY,
+        ) {
+            let drives = vehicle();
+            let wheels: Vec<WheelInput> = ds.iter().zip(&z).map(|(d, z)| wheel(*d, *z)).collect();
+            let rule = if practical { RatioRule::Practical } else { RatioRule::PowerMinimising };
+            let d = distribute(&drives, &wheels, &rule, &FluxRule::Zero, ta, vx, R);
+            proptest::prop_assert!(d.k.iter().all(|k| *k >= -1e-12), "{:?}", d.k);
+            proptest::prop_assert!((d.k.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{:?}", d.k);
+        }
+    }
 }

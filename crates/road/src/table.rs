@@ -76,4 +76,26 @@ mod tests {
         assert!(check_increasing(&rows, "a").is_err_and(|e| e.starts_with("line 5")));
         assert!(check_increasing(&rows[..2], "a").is_ok());
     }
+
+    proptest::proptest! {
+        /// Any rows of finite numbers written out read back exactly (shortest round-trip
+        /// formatting), blank lines and spaces around fields allowed.
+        #[test]
+        fn written_rows_read_back(rows in proptest::collection::vec((-1e9..1e9_f64, -1e9..1e9_f64), 1..50)) {
+            let mut text = String::from("a, b\n");
+            for (x, y) in &rows {
+                text.push_str(&format!("{x} ,{y}\n\n"));
+            }
+            let parsed = parse_pairs(&text, ["a", "b"]);
+            proptest::prop_assert!(parsed.is_ok(), "{parsed:?}");
+            let back: Vec<(f64, f64)> = parsed.unwrap_or_default().iter().map(|r| (r.1, r.2)).collect();
+            proptest::prop_assert_eq!(back, rows);
+        }
+
+        /// Arbitrary text is a table or an error, never a panic.
+        #[test]
+        fn any_text_is_parsed_or_refused(text in "\\PC{0,200}") {
+            let _ = parse_pairs(&text, ["a", "b"]);
+        }
+    }
 }

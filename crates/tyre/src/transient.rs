@@ -500,6 +500,29 @@ mod tests {
         let (_, max_mps) = spin_down(&undamped);
         assert!(max_mps > 0.1, "{max_mps}");
     }
+
+    proptest::proptest! {
+        /// Steady-state forces are odd in the kinematics (a mirrored contact gives mirrored
+        /// forces) and never leave the friction ellipse, for any slip.
+        #[test]
+        fn steady_forces_are_odd_and_bounded_by_mu_z(
+            rw in -40.0..40.0_f64,
+            vx in -40.0..40.0_f64,
+            vy in -10.0..10.0_f64,
+            mu in 0.0..1.5_f64,
+            fz in 1.0..5000.0_f64,
+        ) {
+            let p = params();
+            let f = TransientSlip::default().step(&p, mu, fz, kin(rw, vx, vy), f64::INFINITY);
+            let m = TransientSlip::default().step(&p, mu, fz, kin(-rw, -vx, -vy), f64::INFINITY);
+            proptest::prop_assert!((f.fx_n + m.fx_n).abs() <= 1e-9 * (1.0 + f.fx_n.abs()));
+            proptest::prop_assert!((f.fy_n + m.fy_n).abs() <= 1e-9 * (1.0 + f.fy_n.abs()));
+            let (px, py) = (p.longitudinal.peak_normalized_force(), p.lateral.peak_normalized_force());
+            let e = (f.fx_n / (mu * fz * px)).hypot(f.fy_n / (mu * fz * py));
+            proptest::prop_assert!(mu == 0.0 || e <= 1.0 + 1e-12, "ellipse {e}");
+            proptest::prop_assert!(f.fx_n.abs() <= mu * fz * px * (1.0 + 1e-12));
+        }
+    }
 }
 
 #[cfg(test)]

@@ -672,4 +672,25 @@ mod tests {
             toml::from_str(&format!("{text}torque_limit_nm = 30.0\n")).unwrap();
         assert_eq!(limited.torque_limit_nm, Some(30.0));
     }
+
+    proptest::proptest! {
+        /// The drive's power balance P_in = T ω + P_cu + P_fe (eqs. (10)–(11)) holds at any
+        /// torque, flux current and speed, driving or regenerating.
+        #[test]
+        fn input_power_is_mechanical_power_plus_losses(
+            torque in -300.0..300.0_f64,
+            i_od in -100.0..20.0_f64,
+            omega in -600.0..600.0_f64,
+            rear_motor in proptest::bool::ANY,
+        ) {
+            let p = if rear_motor { rear() } else { front() };
+            let op = operating_point(&p, torque, i_od, omega);
+            let balance = op.torque_nm * op.omega_m_radps + op.p_cu_w + op.p_fe_w;
+            proptest::prop_assert!(
+                (op.p_in_w - balance).abs() <= 1e-9 * (1.0 + op.p_in_w.abs()),
+                "{} vs {balance}", op.p_in_w
+            );
+            proptest::prop_assert!(op.p_cu_w >= 0.0 && op.p_fe_w >= 0.0);
+        }
+    }
 }
