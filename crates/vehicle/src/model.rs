@@ -196,9 +196,15 @@ impl VehicleModel {
             file: urdf.to_path_buf(),
             source,
         })?;
+        if looks_like_xacro(&text) {
+            return Err(VehicleError::Parse {
+                file: urdf.to_path_buf(),
+                message: "this is xacro, not URDF: expand it first (xacro FILE > FILE.urdf)".into(),
+            });
+        }
         let robot = urdf_rs::read_from_string(&text).map_err(|e| VehicleError::Parse {
             file: urdf.to_path_buf(),
-            message: e.to_string().replace('\n', " "),
+            message: describe_urdf_error(&text, &e.to_string().replace('\n', " ")),
         })?;
         // The URDF's own defects first: a missing parameter file must not hide them.
         compile_links(&robot).map_err(|e| e.in_file(urdf))?;
@@ -459,6 +465,61 @@ fn isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
         Translation3::new(x, y, z),
         UnitQuaternion::from_euler_angles(roll, pitch, yaw),
     )
+}
+
+/// Attributes that hold numbers in the URDF elements this loader reads.
+const NUMERIC_ATTRIBUTES: [&str; 15] = [
+    "xyz", "rpy", "value", "ixx", "ixy", "ixz", "iyy", "iyz", "izz", "radius", "length", "lower",
+    "upper", "effort", "velocity",
+];
+
+/// Whether a file is xacro rather than URDF (substitutions, macros or the xacro namespace).
+fn looks_like_xacro(text: &str) -> bool {
+    text.contains("${") || text.contains("$(") || text.contains("xmlns:xacro")
+}
+
+/// Says where a URDF the parser refused is wrong: XML that is not well-formed (with its line
+/// and column), or the first numeric attribute that is not a number (with its line, element
+/// and link or joint); else the parser's own message.
+fn describe_urdf_error(text: &str, parser_message: &str) -> String {
+    let doc = match roxmltree::Document::parse(text) {
+        Ok(doc) => doc,
+        Err(e) => return format!("not well-formed XML: {e}"),
+    };
+    for node in doc.descendants().filter(roxmltree::Node::is_element) {
+        for attr in node.attributes() {
+            if !NUMERIC_ATTRIBUTES.contains(&attr.name()) {
+                continue;
+            }
+            if attr
+                .value()
+                .split_whitespace()
+                .all(|v| v.parse::<f64>().is_ok())
+            {
+                continue;
+            }
+            let pos = doc.text_pos_at(attr.range().start);
+            let owner = node
+                .ancestors()
+                .find(|n| matches!(n.tag_name().name(), "link" | "joint"))
+                .map(|n| {
+                    format!(
+                        " of {}[{}]",
+                        n.tag_name().name(),
+                        n.attribute("name").unwrap_or("?")
+                    )
+                })
+                .unwrap_or_default();
+            return format!(
+                "line {}: <{}>{owner}: {} = \"{}\" is not a number",
+                pos.row,
+                node.tag_name().name(),
+                attr.name(),
+                attr.value()
+            );
+        }
+    }
+    parser_message.to_string()
 }
 
 fn compile_links(robot: &urdf_rs::Robot) -> Result<Vec<LinkModel>, FieldError> {
