@@ -130,7 +130,28 @@ pub fn run_all(specs: &[RunSpec], quiet: bool) -> Result<Vec<Summary>, AppError>
         })
         .collect();
     overall.finish();
-    results.into_iter().collect()
+    // Every run has finished (or failed) by now; each failure is named, not only the first.
+    let failed: Vec<String> = specs
+        .iter()
+        .zip(&results)
+        .filter_map(|(spec, r)| r.as_ref().err().map(|e| format!("{}: {e}", spec.label)))
+        .collect();
+    if results
+        .iter()
+        .any(|r| matches!(r, Err(AppError::Interrupted)))
+    {
+        return Err(AppError::Interrupted);
+    }
+    match failed.as_slice() {
+        [] => results.into_iter().collect(),
+        [one] => Err(AppError::Usage(format!("run {one}"))),
+        many => Err(AppError::Usage(format!(
+            "{} of {} runs failed (each folder's summary.json says why): {}",
+            many.len(),
+            specs.len(),
+            many.join("; ")
+        ))),
+    }
 }
 
 /// The folder of a run inside `out`.
