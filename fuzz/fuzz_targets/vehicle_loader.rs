@@ -19,7 +19,9 @@ fuzz_target!(|data: &[u8]| {
     if params.validate().is_err() {
         return;
     }
-    if let Ok(model) = VehicleModel::compile(&robot, Path::new("f.urdf"), &params, Path::new("f.toml")) {
+    if let Ok(model) =
+        VehicleModel::compile(&robot, Path::new("f.urdf"), &params, Path::new("f.toml"))
+    {
         // What every command computes from a model.
         let _ = model.static_wheel_loads_n();
         let _ = model.axle_geometry();
