@@ -39,6 +39,18 @@ fn simulation_with(text: &str, edit: impl FnOnce(&mut VehicleModel)) -> Simulati
     Simulation::with_model(&s, std::sync::Arc::new(model)).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The mass with the rotating inertia, m + Σ (J_w + G² J_m)/r², kg, from Table A1 and the
+/// URDF's wheel inertias (typed here).
+fn m_eff_kg() -> f64 {
+    let jw = [0.6847, 0.6847, 1.055];
+    let jm = [0.060, 0.060, 0.096];
+    let g = [1.0, 1.0, 5.033];
+    let rotating: f64 = (0..3)
+        .map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27))
+        .sum();
+    M + rotating
+}
+
 /// (a1)/(a2): front (each) and rear loads at longitudinal acceleration `a`.
 fn a1_a2(a: f64) -> (f64, f64) {
     let front = M * LR * G / (2.0 * L) - M * HG * a / (2.0 * L);
@@ -160,13 +172,7 @@ fn coast_down_on_aerodynamic_drag_matches_closed_form_within_1_percent() {
         * model.aero.air_density_kgpm3
         * model.aero.drag_coefficient
         * model.aero.frontal_area_m2;
-    let jw = [0.6847, 0.6847, 1.055];
-    let jm = [0.060, 0.060, 0.096];
-    let g = [1.0, 1.0, 5.033];
-    let rotating: f64 = (0..3)
-        .map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27))
-        .sum();
-    let m_eff = M + rotating;
+    let m_eff = m_eff_kg();
     let v0 = 30.0;
     let mut checked = 0;
     while !sim.finished() {
@@ -273,13 +279,7 @@ fn coast_down_on_rolling_resistance_decelerates_by_c_rr_g_m_over_m_eff() {
     }
     // Between 1 and 5 s, after the tyres' start transient; still far above 0.1 m/s.
     let a = (speeds[4999] - speeds[999]) / 4.0;
-    let jw = [0.6847, 0.6847, 1.055];
-    let jm = [0.060, 0.060, 0.096];
-    let g = [1.0, 1.0, 5.033];
-    let rotating: f64 = (0..3)
-        .map(|i| (jw[i] + g[i] * g[i] * jm[i]) / (0.27 * 0.27))
-        .sum();
-    let expected = -0.015 * G * M / (M + rotating);
+    let expected = -0.015 * G * M / m_eff_kg();
     eprintln!("deceleration {a} m/s² against {expected} m/s²");
     assert!((a / expected - 1.0).abs() < 0.01, "{a} vs {expected}");
 }

@@ -332,99 +332,40 @@ impl Simulation {
             }
         };
         let steps_total = (scenario.duration_s / world.dt_s()).round() as u64;
-        Ok(Self::assemble(
-            model,
-            world,
-            controller,
-            steering,
-            scenario.reference.clone(),
-            scenario.friction.clone(),
-            path,
-            steps_total,
-        ))
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn assemble(
-        model: Arc<VehicleModel>,
-        world: VehicleWorld,
-        controller: Controller,
-        steering: Option<Steering>,
-        reference: Reference,
-        friction: FrictionMap,
-        path: Path,
-        steps_total: u64,
-    ) -> Self {
-        let driven: Vec<usize> = (0..model.wheels.len())
-            .filter(|i| model.wheels[*i].motor.is_some())
-            .collect();
-        let gear = driven.iter().map(|i| model.wheels[*i].gear_ratio).collect();
-        let n = model.wheels.len();
-        let m = driven.len();
-        let chassis = world.chassis_motion(&model);
-        let projection = path.project(chassis.cog_ws[0], chassis.cog_ws[1], None);
-        let state = RunState {
-            t_s: 0.0,
-            steps: 0,
-            steps_total,
-            energy_in_j: 0.0,
-            battery: BatteryState::new(&model.battery),
-            vx_mps: world.forward_speed_mps(&model),
-            ax_mps2: 0.0,
-            ay_mps2: 0.0,
-            yaw_rad: chassis.yaw_rad,
-            chassis,
-            path: PathState::default(),
-            s0_m: projection.point.s_m,
-            x0_m: world.cog_ws(&model).x,
-            steer_command_rad: 0.0,
-            wheels: vec![WheelSample::default(); n],
-            joint_error: (0.0, 0.0),
-            stats: RunStats::default(),
-            events: Events::default(),
-            diverged: None,
-            interrupted: false,
-        };
-        let buf = Buffers {
-            omega_m: vec![0.0; m],
-            applied_torque: vec![0.0; m],
-            driven_load: vec![0.0; m],
-            driven_stiffness: vec![0.0; m],
-            commands: vec![MotorCommand::default(); m],
-            driven,
-            gear,
-            actuation: Actuation::zero(n),
-            mu: vec![0.0; n],
-            contacts: vec![WheelContact::default(); n],
-        };
+        let (state, buf) = initial_state(&model, &world, &path, steps_total);
         let mut sim = Self {
             model,
             world,
             controller,
             steering,
-            reference,
-            friction,
+            reference: scenario.reference.clone(),
+            friction: scenario.friction.clone(),
             path,
             state,
             buf,
         };
-        sim.measure_chassis(0.0);
-        // The scene starts in static equilibrium: the contacts of "step 0" are the static loads
-        // on the road's friction, so the first observation and log row are not empty.
-        let statics = sim.model.static_wheel_loads_n();
+        sim.settle_measurements();
+        Ok(sim)
+    }
+
+    /// The measurements of "step 0": the scene starts in static equilibrium, so the contacts
+    /// are the static loads on the road's friction, and the first observation and log row are
+    /// not empty.
+    fn settle_measurements(&mut self) {
+        self.measure_chassis(0.0);
+        let statics = self.model.static_wheel_loads_n();
         for (i, z) in statics.iter().enumerate() {
-            let [x, y] = sim.world.wheel_contact_xy_m(&sim.model, i);
-            let contact = &mut sim.state.wheels[i].contact;
+            let [x, y] = self.world.wheel_contact_xy_m(&self.model, i);
+            let contact = &mut self.state.wheels[i].contact;
             contact.fz_n = *z;
             contact.contact_x_ws_m = x;
             contact.contact_y_ws_m = y;
         }
-        for i in 0..n {
-            let mu = sim.mu_under(i);
-            sim.state.wheels[i].contact.mu = mu;
+        for i in 0..statics.len() {
+            let mu = self.mu_under(i);
+            self.state.wheels[i].contact.mu = mu;
         }
-        sim.measure_wheels();
-        sim
+        self.measure_wheels();
     }
 
     /// The vehicle model (immutable for the run).
@@ -780,6 +721,58 @@ impl Simulation {
             st.diverged = Some(reason);
         }
     }
+}
+
+/// The run state and work buffers at the start of a run.
+fn initial_state(
+    model: &VehicleModel,
+    world: &VehicleWorld,
+    path: &Path,
+    steps_total: u64,
+) -> (RunState, Buffers) {
+    let driven: Vec<usize> = (0..model.wheels.len())
+        .filter(|i| model.wheels[*i].motor.is_some())
+        .collect();
+    let gear = driven.iter().map(|i| model.wheels[*i].gear_ratio).collect();
+    let n = model.wheels.len();
+    let m = driven.len();
+    let chassis = world.chassis_motion(model);
+    let projection = path.project(chassis.cog_ws[0], chassis.cog_ws[1], None);
+    let state = RunState {
+        t_s: 0.0,
+        steps: 0,
+        steps_total,
+        energy_in_j: 0.0,
+        battery: BatteryState::new(&model.battery),
+        vx_mps: world.forward_speed_mps(model),
+        ax_mps2: 0.0,
+        ay_mps2: 0.0,
+        yaw_rad: chassis.yaw_rad,
+        chassis,
+        path: PathState::default(),
+        s0_m: projection.point.s_m,
+        x0_m: world.cog_ws(model).x,
+        steer_command_rad: 0.0,
+        wheels: vec![WheelSample::default(); n],
+        joint_error: (0.0, 0.0),
+        stats: RunStats::default(),
+        events: Events::default(),
+        diverged: None,
+        interrupted: false,
+    };
+    let buf = Buffers {
+        omega_m: vec![0.0; m],
+        applied_torque: vec![0.0; m],
+        driven_load: vec![0.0; m],
+        driven_stiffness: vec![0.0; m],
+        commands: vec![MotorCommand::default(); m],
+        driven,
+        gear,
+        actuation: Actuation::zero(n),
+        mu: vec![0.0; n],
+        contacts: vec![WheelContact::default(); n],
+    };
+    (state, buf)
 }
 
 /// The wheels with a steer joint, with their position relative to the rear axle, for the
