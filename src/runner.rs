@@ -87,18 +87,55 @@ fn run_unchecked(
     }
 }
 
+/// What evsim writes into an output folder: a run's files (and their `.partial` forms while
+/// running) and `reproduce`'s report, figures and run folders.
+const OUTPUT_NAMES: [&str; 7] = [
+    "summary.json",
+    "timeseries.csv",
+    "report.md",
+    "report.json",
+    "figures",
+    "test1",
+    "test2",
+];
+
 /// Prepares an output folder: created if missing; one that holds files is refused, or with
-/// `force` cleared first, so that no stale file stays beside new ones.
+/// `force` emptied first of what evsim writes there, so that no stale file stays beside new
+/// ones. A folder that also holds anything else (`--out .` in a source tree, say) is never
+/// emptied: that entry is named and the folder refused, even with `force`.
 pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), AppError> {
-    let non_empty = std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
-    if non_empty {
+    let entries: Vec<std::path::PathBuf> = match std::fs::read_dir(out) {
+        Ok(dir) => dir.filter_map(Result::ok).map(|e| e.path()).collect(),
+        Err(_) => Vec::new(),
+    };
+    if !entries.is_empty() {
         if !force {
             return Err(AppError::Usage(format!(
                 "{}: the output folder is not empty; give --force to clear it first",
                 out.display()
             )));
         }
-        std::fs::remove_dir_all(out).map_err(AppError::io(out))?;
+        let ours = |p: &Path| {
+            p.file_name().is_some_and(|n| {
+                let n = n.to_string_lossy();
+                OUTPUT_NAMES.contains(&n.as_ref()) || n.ends_with(".partial")
+            })
+        };
+        if let Some(other) = entries.iter().find(|p| !ours(p)) {
+            return Err(AppError::Usage(format!(
+                "{}: --force clears only evsim's own outputs, and this folder also holds {}; choose another folder",
+                out.display(),
+                other.display()
+            )));
+        }
+        for p in &entries {
+            let removed = if p.is_dir() {
+                std::fs::remove_dir_all(p)
+            } else {
+                std::fs::remove_file(p)
+            };
+            removed.map_err(AppError::io(p))?;
+        }
     }
     std::fs::create_dir_all(out).map_err(AppError::io(out))
 }

@@ -759,7 +759,8 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
     let dir = scratch("force");
     let out_dir = dir.join("out");
     std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{e}"));
-    write(&out_dir.join("stale.txt"), "from an earlier run");
+    write(&out_dir.join("summary.json"), "{\"stale\": true}");
+    write(&out_dir.join("timeseries.csv.partial"), "t_s\n0\n");
     let scenario = repo().join("scenarios/accelerate.toml");
     let run = |force: bool| {
         let mut args = vec![
@@ -777,10 +778,15 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
         evsim(&args)
     };
     assert_one_line_error(&run(false), &["not empty", "--force"]);
-    assert!(out_dir.join("stale.txt").exists());
     assert!(run(true).status.success());
-    assert!(!out_dir.join("stale.txt").exists());
-    assert!(out_dir.join("summary.json").exists() && out_dir.join("timeseries.csv").exists());
+    assert!(!out_dir.join("timeseries.csv.partial").exists());
+    let summary = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
+    assert!(!summary.contains("stale") && out_dir.join("timeseries.csv").exists());
+    // A folder that holds anything evsim did not write is never cleared.
+    write(&out_dir.join("notes.txt"), "mine");
+    assert_one_line_error(&run(true), &["notes.txt", "only evsim's own outputs"]);
+    assert!(out_dir.join("notes.txt").exists() && out_dir.join("summary.json").exists());
+    std::fs::remove_file(out_dir.join("notes.txt")).unwrap_or_else(|e| panic!("{e}"));
     // A run that cannot start still leaves a summary that says so.
     let bad = evsim(&[
         "run",
