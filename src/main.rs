@@ -167,7 +167,13 @@ fn main() -> ExitCode {
     // SIGINT stops every run at its next step; each writes its summary and what it logged.
     // Without a handler (it could not be installed) SIGINT kills the process as usual, and
     // the files left are the `.partial` ones.
-    let _ = ctrlc::set_handler(evsim_sim::app::request_interrupt);
+    // A second SIGINT (a run that does not reach its next step) exits at once.
+    let _ = ctrlc::set_handler(|| {
+        if evsim_sim::app::interrupt_requested() {
+            std::process::exit(130);
+        }
+        evsim_sim::app::request_interrupt();
+    });
     match run(cli) {
         Ok(code) => code,
         Err(AppError::Interrupted) => {
@@ -334,6 +340,11 @@ fn run_command(command: Command) -> Result<(), AppError> {
             quiet,
             force,
         } => {
+            // The inputs first: a bad --scenarios must not cost the old results.
+            for name in ["test1.toml", "test2.toml", "paper.toml"] {
+                let file = scenarios.join(name);
+                std::fs::metadata(&file).map_err(AppError::io(&file))?;
+            }
             evsim::runner::prepare_out_dir(&out, force)?;
             let which = match which {
                 WhichArg::Test1 => Which::Test1,

@@ -87,57 +87,37 @@ fn run_unchecked(
     }
 }
 
-/// What evsim writes into an output folder: a run's files (and their `.partial` forms while
-/// running) and `reproduce`'s report, figures and run folders.
-const OUTPUT_NAMES: [&str; 7] = [
-    "summary.json",
-    "timeseries.csv",
-    "report.md",
-    "report.json",
-    "figures",
-    "test1",
-    "test2",
-];
+/// The file evsim leaves in every output folder it prepares: `--force` clears only folders that
+/// hold it, so it can never empty a folder evsim did not make (`--out .` in a source tree).
+pub const OUTPUT_MARKER: &str = ".evsim-output";
 
-/// Prepares an output folder: created if missing; one that holds files is refused, or with
-/// `force` emptied first of what evsim writes there, so that no stale file stays beside new
-/// ones. A folder that also holds anything else (`--out .` in a source tree, say) is never
-/// emptied: that entry is named and the folder refused, even with `force`.
+/// Prepares an output folder: created if missing (with [`OUTPUT_MARKER`]); one that holds
+/// files is refused, or with `force` emptied first if evsim made it, so that no stale file
+/// stays beside new ones.
 pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), AppError> {
-    let entries: Vec<std::path::PathBuf> = match std::fs::read_dir(out) {
-        Ok(dir) => dir.filter_map(Result::ok).map(|e| e.path()).collect(),
-        Err(_) => Vec::new(),
-    };
-    if !entries.is_empty() {
+    let non_empty = std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
+    if non_empty {
         if !force {
             return Err(AppError::Usage(format!(
                 "{}: the output folder is not empty; give --force to clear it first",
                 out.display()
             )));
         }
-        let ours = |p: &Path| {
-            p.file_name().is_some_and(|n| {
-                let n = n.to_string_lossy();
-                OUTPUT_NAMES.contains(&n.as_ref()) || n.ends_with(".partial")
-            })
-        };
-        if let Some(other) = entries.iter().find(|p| !ours(p)) {
+        if !out.join(OUTPUT_MARKER).exists() {
             return Err(AppError::Usage(format!(
-                "{}: --force clears only evsim's own outputs, and this folder also holds {}; choose another folder",
-                out.display(),
-                other.display()
+                "{}: not an evsim output folder (no {OUTPUT_MARKER}), so --force will not empty it; choose another folder",
+                out.display()
             )));
         }
-        for p in &entries {
-            let removed = if p.is_dir() {
-                std::fs::remove_dir_all(p)
-            } else {
-                std::fs::remove_file(p)
-            };
-            removed.map_err(AppError::io(p))?;
-        }
+        std::fs::remove_dir_all(out).map_err(AppError::io(out))?;
     }
-    std::fs::create_dir_all(out).map_err(AppError::io(out))
+    std::fs::create_dir_all(out).map_err(AppError::io(out))?;
+    let marker = out.join(OUTPUT_MARKER);
+    std::fs::write(
+        &marker,
+        "written by evsim: `--force` may empty this folder\n",
+    )
+    .map_err(AppError::io(&marker))
 }
 
 /// Runs every spec, in parallel across the cores (rayon), with one bar per run and an overall
@@ -160,9 +140,11 @@ pub fn run_all(specs: &[RunSpec], quiet: bool) -> Result<Vec<Summary>, AppError>
         .par_iter()
         .zip(bars.par_iter())
         .map(|(spec, bar)| {
-            let scenario = Scenario::load(&spec.scenario, &spec.overrides)?;
-            let steps = (scenario.duration_s / scenario.scenario.control_period_s).round() as u64;
-            overall.inc_length(steps);
+            // A scenario that does not load fails in `run_one`, which writes its summary.
+            if let Ok(scenario) = Scenario::load(&spec.scenario, &spec.overrides) {
+                let steps = scenario.duration_s / scenario.scenario.control_period_s;
+                overall.inc_length(steps.round() as u64);
+            }
             run_one(spec, bar, &|n| overall.inc(n))
         })
         .collect();
@@ -177,6 +159,9 @@ pub fn run_all(specs: &[RunSpec], quiet: bool) -> Result<Vec<Summary>, AppError>
         .iter()
         .any(|r| matches!(r, Err(AppError::Interrupted)))
     {
+        for f in &failed {
+            eprintln!("stopped: {f}");
+        }
         return Err(AppError::Interrupted);
     }
     match failed.as_slice() {

@@ -712,14 +712,14 @@ fn sigint_stops_a_run_cleanly_with_exit_130() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("cannot run evsim: {e}"));
-    // Wait until it has logged something, then interrupt it mid-run.
+    // Wait until it has logged something (its handler is installed before it starts to log),
+    // then interrupt it mid-run.
     let partial = out_dir.join("timeseries.csv.partial");
-    for _ in 0..200 {
-        if std::fs::metadata(&partial).is_ok_and(|m| m.len() > 50_000) {
-            break;
-        }
+    let logged = (0..2400).any(|_| {
         std::thread::sleep(std::time::Duration::from_millis(25));
-    }
+        std::fs::metadata(&partial).is_ok_and(|m| m.len() > 50_000)
+    });
+    assert!(logged, "the run logged nothing in 60 s");
     let killed = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
@@ -751,16 +751,13 @@ fn sigint_stops_a_run_cleanly_with_exit_130() {
     let left: Vec<_> = std::fs::read_dir(&out_dir)
         .map(|d| d.filter_map(Result::ok).map(|e| e.file_name()).collect())
         .unwrap_or_default();
-    assert_eq!(left.len(), 2, "{left:?}");
+    assert_eq!(left.len(), 3, "{left:?}"); // summary, time series, marker
 }
 
 #[test]
 fn a_non_empty_output_folder_is_refused_unless_forced() {
     let dir = scratch("force");
     let out_dir = dir.join("out");
-    std::fs::create_dir_all(&out_dir).unwrap_or_else(|e| panic!("{e}"));
-    write(&out_dir.join("summary.json"), "{\"stale\": true}");
-    write(&out_dir.join("timeseries.csv.partial"), "t_s\n0\n");
     let scenario = repo().join("scenarios/accelerate.toml");
     let run = |force: bool| {
         let mut args = vec![
@@ -777,16 +774,29 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
         }
         evsim(&args)
     };
+    // A first run makes the folder; stale files are then left in it.
+    assert!(run(false).status.success());
+    write(&out_dir.join("summary.json"), "{\"stale\": true}");
+    write(&out_dir.join("timeseries.csv.partial"), "t_s\n0\n");
     assert_one_line_error(&run(false), &["not empty", "--force"]);
     assert!(run(true).status.success());
     assert!(!out_dir.join("timeseries.csv.partial").exists());
     let summary = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
     assert!(!summary.contains("stale") && out_dir.join("timeseries.csv").exists());
-    // A folder that holds anything evsim did not write is never cleared.
-    write(&out_dir.join("notes.txt"), "mine");
-    assert_one_line_error(&run(true), &["notes.txt", "only evsim's own outputs"]);
-    assert!(out_dir.join("notes.txt").exists() && out_dir.join("summary.json").exists());
-    std::fs::remove_file(out_dir.join("notes.txt")).unwrap_or_else(|e| panic!("{e}"));
+    // A folder evsim did not make is never emptied, even with --force.
+    let mine = dir.join("mine");
+    std::fs::create_dir_all(&mine).unwrap_or_else(|e| panic!("{e}"));
+    write(&mine.join("notes.txt"), "mine");
+    let out = evsim(&[
+        "run",
+        scenario.to_str().unwrap_or_default(),
+        "--out",
+        mine.to_str().unwrap_or_default(),
+        "--quiet",
+        "--force",
+    ]);
+    assert_one_line_error(&out, &["not an evsim output folder", ".evsim-output"]);
+    assert!(mine.join("notes.txt").exists());
     // A run that cannot start still leaves a summary that says so.
     let bad = evsim(&[
         "run",

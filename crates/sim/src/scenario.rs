@@ -538,7 +538,14 @@ impl Scenario {
                 reason,
                 ..
             } = &e
-                && let Some(assignment) = evsim_vehicle::override_setting(overrides, field)
+                && let Some(assignment) =
+                    evsim_vehicle::override_setting(overrides, field).or_else(|| {
+                        // A check across fields: the override of the field its reason names.
+                        overrides.iter().rev().map(String::as_str).find(|a| {
+                            let key = a.split('=').next().unwrap_or("").trim();
+                            !key.is_empty() && reason.contains(key)
+                        })
+                    })
             {
                 return SimError::Override {
                     assignment: assignment.to_string(),
