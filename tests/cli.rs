@@ -428,6 +428,16 @@ fn scenario_errors() {
         "points = [[0.0, 0.0], [0.1, 90.0]]",
     ));
     assert!(String::from_utf8_lossy(&out.stderr).contains("km/h"));
+    let out = run(&format!(
+        "{good}[steering]\nsteering_ratio = 12.0\n[physics]\nsteering = \"servo\"\n"
+    ));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("[steering] has no effect without a [driver]"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("solver_iterations = 4"), "{stderr}");
     assert_one_line_error(
         &run(&good.replace("duration_s = 0.1", "duration_s = 1e30")),
         &["s.toml", "duration_s", "never end"],

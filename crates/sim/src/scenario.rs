@@ -733,6 +733,16 @@ impl Scenario {
                 periods.round() * self.control_period_s
             ));
         }
+        if self.driver.is_none() && self.steering != SteeringConfig::default() {
+            out.push("[steering] has no effect without a [driver]".to_string());
+        }
+        if self.physics.steering == Some(crate::world::SteeringJoints::Servo)
+            && self.physics.solver_iterations() == 1
+        {
+            out.push(
+                "physics.steering = \"servo\" with 1 solver iteration: the knuckle joints give way (a steady turn 0.8 % wider than with 4); set physics.solver_iterations = 4".to_string(),
+            );
+        }
         let steps = duration_s / self.control_period_s;
         if steps > SUSPICIOUS_STEPS {
             out.push(format!(
