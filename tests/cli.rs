@@ -48,6 +48,25 @@ fn scratch(name: &str) -> Scratch {
     Scratch(dir)
 }
 
+/// `evsim run SCENARIO --out OUT --quiet EXTRA...`.
+fn run_into(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        scenario.to_str().unwrap_or_default(),
+        "--out",
+        out.to_str().unwrap_or_default(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    evsim(&args)
+}
+
+/// The `summary.json` in a run folder (null if it is missing or unreadable).
+fn summary_in(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).unwrap_or_default();
+    serde_json::from_str(&text).unwrap_or_default()
+}
+
 fn write(path: &Path, text: &str) {
     std::fs::write(path, text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
 }
@@ -144,18 +163,11 @@ fn vehicle_report_has_mass_cog_wheels_and_both_static_loads() {
 #[test]
 fn run_writes_timeseries_and_summary_that_agree() {
     let dir = scratch("run");
-    let out = evsim(&[
-        "run",
-        repo()
-            .join("scenarios/accelerate.toml")
-            .to_str()
-            .unwrap_or_default(),
-        "--out",
-        dir.to_str().unwrap_or_default(),
-        "--quiet",
-        "--set",
-        "duration_s=12",
-    ]);
+    let out = run_into(
+        &repo().join("scenarios/accelerate.toml"),
+        &dir,
+        &["--set", "duration_s=12"],
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -336,14 +348,7 @@ fn scenario_errors() {
             &file,
             &text.replace("VEHICLE", vehicle.to_str().unwrap_or_default()),
         );
-        evsim(&[
-            "run",
-            file.to_str().unwrap_or_default(),
-            "--out",
-            out_dir.to_str().unwrap_or_default(),
-            "--quiet",
-            "--force",
-        ])
+        run_into(&file, &out_dir, &["--force"])
     };
     let good = "vehicle = \"VEHICLE\"\nduration_s = 0.1\n[reference]\npoints = [[0.0, 0.0]]\n[friction]\nmu = 0.8\n[controller]\nkind = \"coast\"\n";
     assert!(run(good).status.success());
@@ -374,30 +379,10 @@ fn scenario_errors() {
         &file,
         &good.replace("VEHICLE", vehicle.to_str().unwrap_or_default()),
     );
-    let out = evsim(&[
-        "run",
-        file.to_str().unwrap_or_default(),
-        "--out",
-        out_dir.to_str().unwrap_or_default(),
-        "--quiet",
-        "--force",
-        "--set",
-        "nokey",
-    ]);
+    let out = run_into(&file, &out_dir, &["--force", "--set", "nokey"]);
     assert_one_line_error(&out, &["--set nokey", "key=value"]);
     // A bad value from an override is blamed on the override, not on the file.
-    let set = |assignment: &str| {
-        evsim(&[
-            "run",
-            file.to_str().unwrap_or_default(),
-            "--out",
-            out_dir.to_str().unwrap_or_default(),
-            "--quiet",
-            "--force",
-            "--set",
-            assignment,
-        ])
-    };
+    let set = |assignment: &str| run_into(&file, &out_dir, &["--force", "--set", assignment]);
     assert_one_line_error(&set("friction.mu=abc"), &["--set friction.mu=abc", "f64"]);
     assert_one_line_error(
         &set("friction.mu=-1"),
@@ -511,16 +496,9 @@ fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
         ),
     );
     let out_dir = dir.join("out");
-    let out = evsim(&[
-        "run",
-        file.to_str().unwrap_or_default(),
-        "--out",
-        out_dir.to_str().unwrap_or_default(),
-        "--quiet",
-    ]);
+    let out = run_into(&file, &out_dir, &[]);
     assert_one_line_error(&out, &["rollover", "roll"]);
-    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    let summary = summary_in(&out_dir);
     assert_eq!(summary["status"], "diverged", "{summary}");
     let t_roll = summary["rollover"]["t_s"].as_f64().unwrap_or(f64::NAN);
     let t_lift = summary["wheel_lift"]["t_s"].as_f64().unwrap_or(f64::NAN);
@@ -544,23 +522,18 @@ fn a_runaway_wheel_stops_the_run() {
     // Test 1's Method 1 without its drive limits winds the rear wheel up on the ice.
     let dir = scratch("runaway");
     let out_dir = dir.join("out");
-    let out = evsim(&[
-        "run",
-        repo()
-            .join("scenarios/test1.toml")
-            .to_str()
-            .unwrap_or_default(),
-        "--out",
-        out_dir.to_str().unwrap_or_default(),
-        "--quiet",
-        "--set",
-        "controller.method=\"m1\"",
-        "--set",
-        "vehicle_overrides=[]",
-    ]);
+    let out = run_into(
+        &repo().join("scenarios/test1.toml"),
+        &out_dir,
+        &[
+            "--set",
+            "controller.method=\"m1\"",
+            "--set",
+            "vehicle_overrides=[]",
+        ],
+    );
     assert_one_line_error(&out, &["wheel 3 ran away", "150 m/s"]);
-    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    let summary = summary_in(&out_dir);
     assert_eq!(summary["status"], "diverged", "{summary}");
     assert!(
         summary["stop_reason"]
@@ -574,19 +547,25 @@ fn a_runaway_wheel_stops_the_run() {
 fn an_empty_battery_stops_the_run() {
     let dir = scratch("battery");
     let out_dir = dir.join("out");
-    let out = evsim(&[
-        "run",
-        repo()
-            .join("scenarios/accelerate.toml")
-            .to_str()
-            .unwrap_or_default(),
-        "--out",
-        out_dir.to_str().unwrap_or_default(),
-        "--quiet",
-        "--set",
-        "vehicle_overrides=[\"battery.capacity_ah = 0.02\"]",
-    ]);
-    assert_one_line_error(&out, &["battery is empty", "t = 6.1"]);
+    let out = run_into(
+        &repo().join("scenarios/accelerate.toml"),
+        &out_dir,
+        &[
+            "--set",
+            "vehicle_overrides=[\"battery.capacity_ah = 0.02\"]",
+        ],
+    );
+    assert_one_line_error(&out, &["battery is empty"]);
+    // From SOC 0.9 to 0 a 0.02 Ah pack delivers 0.02 Ah times the mean open-circuit voltage
+    // of the preset's table over [0, 0.9] (piecewise linear: 93.47 V), 1.8694 Wh, of which the
+    // motors get all but the I²R loss.
+    let summary = summary_in(&out_dir);
+    let delivered = summary["battery_energy_wh"].as_f64().unwrap_or(f64::NAN);
+    assert!(
+        (delivered / (0.02 * 93.47) - 1.0).abs() < 0.005,
+        "{summary}"
+    );
+    assert!(summary["energy_wh"].as_f64().unwrap_or(f64::NAN) < delivered);
 }
 
 #[test]
@@ -741,8 +720,7 @@ fn sigint_stops_a_run_cleanly_with_exit_130() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    let summary = summary_in(&out_dir);
     assert_eq!(summary["status"], "interrupted", "{summary}");
     let t_end = summary["duration_s"].as_f64().unwrap_or(f64::NAN);
     assert!(t_end > 0.0 && t_end < 1180.0, "{summary}");
@@ -770,19 +748,12 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
     let out_dir = dir.join("out");
     let scenario = repo().join("scenarios/accelerate.toml");
     let run = |force: bool| {
-        let mut args = vec![
-            "run",
-            scenario.to_str().unwrap_or_default(),
-            "--out",
-            out_dir.to_str().unwrap_or_default(),
-            "--quiet",
-            "--set",
-            "duration_s=0.5",
-        ];
-        if force {
-            args.push("--force");
-        }
-        evsim(&args)
+        let extra: &[&str] = if force {
+            &["--set", "duration_s=0.5", "--force"]
+        } else {
+            &["--set", "duration_s=0.5"]
+        };
+        run_into(&scenario, &out_dir, extra)
     };
     // A first run makes the folder; stale files are then left in it.
     assert!(run(false).status.success());
@@ -797,30 +768,13 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
     let mine = dir.join("mine");
     std::fs::create_dir_all(&mine).unwrap_or_else(|e| panic!("{e}"));
     write(&mine.join("notes.txt"), "mine");
-    let out = evsim(&[
-        "run",
-        scenario.to_str().unwrap_or_default(),
-        "--out",
-        mine.to_str().unwrap_or_default(),
-        "--quiet",
-        "--force",
-    ]);
+    let out = run_into(&scenario, &mine, &["--force"]);
     assert_one_line_error(&out, &["not an evsim output folder", ".evsim-output"]);
     assert!(mine.join("notes.txt").exists());
     // A run that cannot start still leaves a summary that says so.
-    let bad = evsim(&[
-        "run",
-        scenario.to_str().unwrap_or_default(),
-        "--out",
-        out_dir.to_str().unwrap_or_default(),
-        "--quiet",
-        "--force",
-        "--set",
-        "friction.mu=-1",
-    ]);
+    let bad = run_into(&scenario, &out_dir, &["--force", "--set", "friction.mu=-1"]);
     assert_eq!(bad.status.code(), Some(1));
-    let text = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
-    let summary: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    let summary = summary_in(&out_dir);
     assert_eq!(summary["status"], "failed", "{summary}");
     assert!(
         summary["error"]

@@ -32,25 +32,33 @@ fn scenario_file(name: &str, overrides: &[&str]) -> Simulation {
     Simulation::new(&s).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// A 10 m/s run on a straight path, starting 1 m to its left, with the driver `driver`.
-const OFFSET_START: &str = r#"
-    vehicle = "../models/three_wheel_ev.urdf"
-    duration_s = 15.0
-    initial_speed_mps = 10.0
-    [reference]
-    points = [[0.0, 10.0]]
-    [friction]
-    mu = 0.807
-    [controller]
-    kind = "speed_pi"
-    [start]
-    lateral_offset_m = 1.0
-    "#;
+/// A cruise at 10 m/s held by the PI controller on a dry road, for `duration_s`, with the
+/// scenario tables `more` added.
+fn cruise_10_mps(duration_s: f64, more: &str) -> String {
+    format!(
+        r#"
+        vehicle = "../models/three_wheel_ev.urdf"
+        duration_s = {duration_s}
+        initial_speed_mps = 10.0
+        [reference]
+        points = [[0.0, 10.0]]
+        [friction]
+        mu = 0.807
+        [controller]
+        kind = "speed_pi"
+        {more}
+        "#
+    )
+}
 
 #[test]
 fn path_followers_converge_onto_a_straight_path_from_a_1_m_offset() {
     for driver in ["pure_pursuit", "stanley", "lane_keeping"] {
-        let mut sim = simulation(OFFSET_START, &[&format!("driver.kind = \"{driver}\"")]);
+        // Starting 1 m to the left of the straight path.
+        let mut sim = simulation(
+            &cruise_10_mps(15.0, "[start]\nlateral_offset_m = 1.0"),
+            &[&format!("driver.kind = \"{driver}\"")],
+        );
         let e0 = sim.state().path.lateral_error_m;
         assert!((e0 - 1.0).abs() < 1e-9, "{driver}: starts {e0} m off");
         let mut worst_late = 0.0_f64;
@@ -150,22 +158,10 @@ fn friction_map_gives_each_wheel_the_friction_of_its_region() {
 /// `overrides` (step, joints).
 fn steady_turn_radius_m(overrides: &[&str]) -> f64 {
     let mut sim = simulation(
-        r#"
-        vehicle = "../models/three_wheel_ev.urdf"
-        duration_s = 8.0
-        initial_speed_mps = 10.0
-        [reference]
-        points = [[0.0, 10.0]]
-        [friction]
-        mu = 0.807
-        [controller]
-        kind = "speed_pi"
-        [steering]
-        time_constant_s = 0.0
-        [driver]
-        kind = "open_loop"
-        file = "data/steer_0p02.csv"
-        "#,
+        &cruise_10_mps(
+            8.0,
+            "[steering]\ntime_constant_s = 0.0\n[driver]\nkind = \"open_loop\"\nfile = \"data/steer_0p02.csv\"",
+        ),
         overrides,
     );
     let (mut r, mut v) = (0.0, 0.0);

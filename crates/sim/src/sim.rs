@@ -361,11 +361,10 @@ impl Simulation {
             contact.contact_x_ws_m = x;
             contact.contact_y_ws_m = y;
         }
-        for i in 0..statics.len() {
-            let mu = self.mu_under(i);
-            self.state.wheels[i].contact.mu = mu;
-        }
         self.measure_wheels();
+        for (w, mu) in self.state.wheels.iter_mut().zip(&self.buf.mu) {
+            w.contact.mu = *mu;
+        }
     }
 
     /// The vehicle model (immutable for the run).
@@ -436,19 +435,22 @@ impl Simulation {
         self.world.cog_ws(&self.model).x - self.state.x0_m
     }
 
-    /// μ under wheel `i` at its last contact point.
-    fn mu_under(&self, i: usize) -> f64 {
-        let c = &self.state.wheels[i].contact;
-        // Arc length of the contact point: the COG's, plus its offset along the path tangent.
+    /// μ under each wheel at its last contact point, into `buf.mu`.
+    fn update_road_friction(&mut self) {
+        // Arc length of a contact point: the COG's, plus its offset along the path tangent.
         let (sin, cos) = self.state.path.path_heading_rad.sin_cos();
         let [x, y, _] = self.state.chassis.cog_ws;
-        let s = self.state.path.s_m + (c.contact_x_ws_m - x) * cos + (c.contact_y_ws_m - y) * sin;
-        self.friction.mu_at(RoadPoint {
-            t_s: self.state.t_s,
-            x_m: c.contact_x_ws_m,
-            y_m: c.contact_y_ws_m,
-            s_m: s,
-        })
+        for (mu, w) in self.buf.mu.iter_mut().zip(&self.state.wheels) {
+            let c = &w.contact;
+            *mu = self.friction.mu_at(RoadPoint {
+                t_s: self.state.t_s,
+                x_m: c.contact_x_ws_m,
+                y_m: c.contact_y_ws_m,
+                s_m: self.state.path.s_m
+                    + (c.contact_x_ws_m - x) * cos
+                    + (c.contact_y_ws_m - y) * sin,
+            });
+        }
     }
 
     /// Chassis motion and the path projection after a step of length `dt` (0 at the start).
@@ -488,9 +490,7 @@ impl Simulation {
         }
         // The road under each wheel now: used by the next step's tyres and, through D_s, by
         // its controller.
-        for i in 0..self.model.wheels.len() {
-            self.buf.mu[i] = self.mu_under(i);
-        }
+        self.update_road_friction();
         for (k, &i) in self.buf.driven.iter().enumerate() {
             let w = &self.state.wheels[i];
             self.buf.omega_m[k] = w.omega_m_radps;

@@ -1030,7 +1030,6 @@ impl VehicleWorld {
                 contacts[i] = self.apply_wheel(model, i, wheel_torque_nm[i], mu[i], sub_dt);
             }
             self.apply_drag(model);
-            self.apply_gyroscopic(model);
             self.world.step();
         }
     }
@@ -1107,45 +1106,41 @@ impl VehicleWorld {
         let torque = f.axle * wheel_torque_nm;
         self.world.bodies[self.bodies[body]].add_torque(torque, false);
         self.world.bodies[self.bodies[carrier]].add_torque(-torque, false);
+        self.apply_gyroscopic(i, &f, body, carrier);
         contact
     }
 
-    /// The gyroscopic term of Euler's equations for each wheel body, −ω × (I ω) with the world
+    /// The gyroscopic term of Euler's equations for wheel i's body, −ω × (I ω) with the world
     /// inertia I about its centre of mass (rapier integrates I ω̇ = τ for these bodies), as an
     /// external torque on its carrier evaluated at the start of the step (the joint passes
     /// it on; on the slow carrier an explicit torque has no step bias to speak of). In a
     /// steady turn it is constant and exact.
-    fn apply_gyroscopic(&mut self, model: &VehicleModel) {
+    fn apply_gyroscopic(&mut self, i: usize, f: &WheelFrame, body: usize, carrier: usize) {
         if self.settings.joints == JointFormulation::Multibody {
             return;
         }
-        for (i, w) in model.wheels.iter().enumerate() {
-            let b = self.link_body[w.link];
-            let c = self.carrier_body(model, i);
-            let f = self.wheel_frame(model, i);
-            // The wheel's angular velocity as the joint defines it: the carrier's plus the
-            // spin about the axle. The body's own ω lags the turning axle by ω_w r dt, which
-            // would enter as a yaw moment of first order in the step.
-            let carrier_rot = *self.world.bodies[self.bodies[c]].rotation();
-            let mut omega = self.world.bodies[self.bodies[c]].angvel() + f.axle * f.omega_w;
-            // A kinematically steered wheel also turns about the steer axis.
-            if let Some((
-                SteerHandle::Kinematic {
-                    knuckle_in_body,
-                    steer_axis,
-                    ..
-                },
-                sj,
-            )) = self.steer[i]
-            {
-                let axis = to_glam(&(knuckle_in_body.rotation * steer_axis.into_inner()));
-                omega += carrier_rot * axis * (sj.sign * self.steer_rate_radps[i]);
-            }
-            let rot = Matrix::from_quat(*self.world.bodies[self.bodies[b]].rotation());
-            let inertia = rot * self.props[b].inertia_ls * rot.transpose();
-            let torque = -omega.cross(inertia * omega);
-            self.world.bodies[self.bodies[c]].add_torque(torque, false);
+        // The wheel's angular velocity as the joint defines it: the carrier's plus the spin
+        // about the axle. The body's own ω lags the turning axle by ω_w r dt, which would
+        // enter as a yaw moment of first order in the step.
+        let carrier_rb = &self.world.bodies[self.bodies[carrier]];
+        let mut omega = carrier_rb.angvel() + f.axle * f.omega_w;
+        // A kinematically steered wheel also turns about the steer axis.
+        if let Some((
+            SteerHandle::Kinematic {
+                knuckle_in_body,
+                steer_axis,
+                ..
+            },
+            sj,
+        )) = self.steer[i]
+        {
+            let axis = to_glam(&(knuckle_in_body.rotation * steer_axis.into_inner()));
+            omega += *carrier_rb.rotation() * axis * (sj.sign * self.steer_rate_radps[i]);
         }
+        let rot = Matrix::from_quat(*self.world.bodies[self.bodies[body]].rotation());
+        let inertia = rot * self.props[body].inertia_ls * rot.transpose();
+        let torque = -omega.cross(inertia * omega);
+        self.world.bodies[self.bodies[carrier]].add_torque(torque, false);
     }
 
     /// Aerodynamic drag of eq. (9), at the combined COG, against the horizontal velocity.
