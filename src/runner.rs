@@ -80,7 +80,8 @@ fn run_unchecked(
     bar.finish();
     let summary = Summary::of(&sim, &scenario.name, started.elapsed().as_secs_f64());
     summary.write(&spec.out.join("summary.json"))?;
-    if summary.battery_power_limited {
+    // A run that stopped says why in its one error line instead.
+    if summary.battery_power_limited && sim.divergence().is_none() {
         // Not yet an error: the motors are not derated, so the paper's own NEDC runs hit it.
         eprintln!(
             "warning: {}: the battery could not supply the motors' demand in some steps (its power limit): those steps' energy is not in `battery_energy_wh`",
