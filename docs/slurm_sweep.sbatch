@@ -28,4 +28,7 @@ OUT=${OUT:-results/friction}
 
 # --shard slurm reads SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT (less
 # SLURM_ARRAY_TASK_MIN, so --array=1-8 works too); --quiet: no progress bar in the log.
+# Exit status 3: the task's table is written, but some of its runs failed or diverged (the log's
+# `error:` line names them, the table's `status` column says which), and Slurm marks the task
+# FAILED. For a study in which a diverged run is a result, end the line with `|| [ $? -eq 3 ]`.
 "$EVSIM" sweep "$SPEC" --out "$OUT" --shard slurm --jobs "${SLURM_CPUS_PER_TASK:-1}" --quiet

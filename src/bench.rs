@@ -70,7 +70,7 @@ pub fn bench(scenario: &Path, overrides: &[String], out: &Path) -> Result<BenchR
     let sim = Simulation::new(&s)?;
     std::fs::create_dir_all(out).map_err(AppError::io(out))?;
     let every = (s.scenario.log_every_s / s.scenario.control_period_s).round() as u64;
-    let log = TimeSeriesWriter::create(&out.join("timeseries.csv"), &sim, every)?;
+    let log = TimeSeriesWriter::create(out, s.scenario.log_format, &sim, every)?;
     let model = sim.model().clone();
     let (started, cpu_started_s) = (Instant::now(), thread_cpu_s());
     let sim = run_headless(sim, Some(log), u64::MAX, |_| {})?;

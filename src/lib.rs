@@ -3,6 +3,7 @@
 //! models and controllers live in the `evsim-*` crates; this is orchestration and output.
 
 pub mod bench;
+pub mod claims;
 pub mod compare;
 pub mod maneuver;
 pub mod plots;

@@ -11,7 +11,7 @@ use evsim_ems::gains::AggregatedPlant;
 use evsim_ems::inner::{Drive, WheelInput, optimality_grid};
 use evsim_ems::outer::OuterGains;
 use evsim_ems::passivity::{OuterDesign, Rational, certify, certify_paper};
-use evsim_sim::output::Summary;
+use evsim_sim::output::{SeriesFormat, Summary};
 use evsim_sim::world::settled_wheel_loads_n;
 use evsim_vehicle::VehicleModel;
 use evsim_vehicle::default_params_path;
@@ -146,6 +146,9 @@ enum Command {
         /// DIR/test2_catch_up), and decide the claims again.
         #[arg(long)]
         equal_distance: bool,
+        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
+        #[arg(long, value_name = "FORMAT")]
+        format: Option<SeriesFormat>,
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
@@ -194,6 +197,9 @@ enum Command {
         /// (`--set friction.mu=0.5`).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
+        #[arg(long, value_name = "FORMAT")]
+        format: Option<SeriesFormat>,
         /// Print the metrics as JSON.
         #[arg(long)]
         json: bool,
@@ -222,6 +228,9 @@ enum Command {
         /// Slurm job array (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT).
         #[arg(long)]
         shard: Option<String>,
+        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
+        #[arg(long, value_name = "FORMAT")]
+        format: Option<SeriesFormat>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -240,7 +249,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Run one scenario headless; write DIR/timeseries.csv and DIR/summary.json.
+    /// Run one scenario headless; write DIR/timeseries.csv.gz (or .csv, .parquet) and
+    /// DIR/summary.json.
     Run {
         /// The scenario TOML file.
         scenario: PathBuf,
@@ -250,6 +260,9 @@ enum Command {
         /// Override a scenario value, e.g. `--set controller.kind=coast` (TOML value syntax).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
+        #[arg(long, value_name = "FORMAT")]
+        format: Option<SeriesFormat>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -269,6 +282,19 @@ enum SweepAction {
         /// Shard folders (their sweep.shard-*.csv, else sweep.csv) or table files.
         #[arg(required = true)]
         inputs: Vec<PathBuf>,
+    },
+    /// Decide the paper's claims at every point of a sweep of Test 1's methods or Test 2's
+    /// strategies, as `evsim reproduce` decides them; write DIR/claims.csv and .parquet.
+    Claims {
+        /// The sweep's folder (its sweep.csv, or its shards' tables, and runs/).
+        dir: PathBuf,
+        /// The paper's numbers (default: scenarios/paper.toml in the source tree evsim was
+        /// built from, whatever the working directory).
+        #[arg(long)]
+        paper: Option<PathBuf>,
+        /// Also give each claim's share per value of this varied key (e.g. reference.follow).
+        #[arg(long, value_name = "KEY")]
+        by: Option<String>,
     },
 }
 
@@ -348,6 +374,24 @@ fn run(cli: Cli) -> Result<ExitCode, AppError> {
             ("pn", pn_num, pn_den),
         ];
         return passivity([jn, kf, tau_f, kw, tau_w], tfs, json);
+    }
+    if let Command::Sweep {
+        action: None,
+        spec,
+        out,
+        jobs,
+        shard,
+        format,
+        quiet,
+        force,
+    } = cli.command
+    {
+        let (Some(spec), Some(out)) = (spec, out) else {
+            return Err(AppError::Usage(
+                "sweep: give SPEC.toml and --out DIR".into(),
+            ));
+        };
+        return sweep(&spec, &out, jobs, shard.as_deref(), format, quiet, force);
     }
     run_command(cli.command).map(|()| ExitCode::SUCCESS)
 }
@@ -503,6 +547,7 @@ fn run_command(command: Command) -> Result<(), AppError> {
             quick,
             full_3d,
             equal_distance,
+            format,
             quiet,
             force,
         } => {
@@ -527,6 +572,7 @@ fn run_command(command: Command) -> Result<(), AppError> {
                 full_3d,
                 equal_distance,
                 quiet,
+                format,
             };
             let report = reproduce(&scenarios, &out, &opts)?;
             let reproduced = report.claims.iter().filter(|c| c.reproduced).count();
@@ -567,10 +613,12 @@ fn run_command(command: Command) -> Result<(), AppError> {
             vehicle,
             params,
             speed_mps,
-            sets,
+            mut sets,
+            format,
             json,
             force,
         } => {
+            sets.extend(format.map(evsim::runner::format_override));
             let maneuver = evsim::maneuver::Maneuver::from_name(&name)?;
             let vehicle = match vehicle {
                 Some(v) => v,
@@ -605,29 +653,20 @@ fn run_command(command: Command) -> Result<(), AppError> {
             Ok(())
         }
         Command::Sweep {
-            action: None,
-            spec,
-            out,
-            jobs,
-            shard,
-            quiet,
-            force,
-        } => {
-            let (Some(spec), Some(out)) = (spec, out) else {
-                return Err(AppError::Usage(
-                    "sweep: give SPEC.toml and --out DIR".into(),
-                ));
-            };
-            sweep(&spec, &out, jobs, shard.as_deref(), quiet, force)
-        }
+            action: Some(SweepAction::Claims { dir, paper, by }),
+            ..
+        } => sweep_claims(&dir, paper, by.as_deref()),
+        Command::Sweep { action: None, .. } => Ok(()),
         Command::Compare { inputs, out } => compare(&inputs, &out),
         Command::Run {
             scenario,
             out,
-            overrides,
+            mut overrides,
+            format,
             quiet,
             force,
         } => {
+            overrides.extend(format.map(evsim::runner::format_override));
             evsim::runner::prepare_out_dir(&out, force)?;
             run_scenario(&scenario, &out, &overrides, quiet).map(|summary| {
             println!(
@@ -1065,9 +1104,10 @@ fn sweep(
     out: &Path,
     jobs: Option<usize>,
     shard: Option<&str>,
+    format: Option<SeriesFormat>,
     quiet: bool,
     force: bool,
-) -> Result<(), AppError> {
+) -> Result<ExitCode, AppError> {
     use evsim::sweep::{Shard, SweepOptions};
     if let Some(n) = jobs {
         if n == 0 {
@@ -1091,6 +1131,7 @@ fn sweep(
             shard,
             force,
             quiet,
+            format,
         },
     )?;
     println!(
@@ -1098,11 +1139,86 @@ fn sweep(
         r.selected,
         r.ran,
         r.skipped,
-        r.failed,
+        r.incomplete.len(),
+        r.table.display()
+    );
+    if r.incomplete.is_empty() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    // The sweep itself worked, but a job array or a script must see that runs are missing.
+    const LISTED: usize = 5;
+    let more = r.incomplete.len().saturating_sub(LISTED);
+    eprintln!(
+        "error: {} of {} runs are not complete (their status and error are in {}): {}{}",
+        r.incomplete.len(),
+        r.selected,
+        r.table.display(),
+        r.incomplete[..r.incomplete.len().min(LISTED)].join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        }
+    );
+    Ok(ExitCode::from(SWEEP_INCOMPLETE))
+}
+
+/// `evsim sweep claims DIR`: prints each claim's share of the points where it holds.
+fn sweep_claims(dir: &Path, paper: Option<PathBuf>, by: Option<&str>) -> Result<(), AppError> {
+    let paper = match paper {
+        Some(p) => p,
+        None => evsim::builtin_path("scenarios/paper.toml", "--paper FILE")?,
+    };
+    let paper = evsim::reproduce::PaperValues::load(&paper)?;
+    let r = evsim::claims::decide(dir, &paper)?;
+    let by = match by {
+        None => None,
+        Some(key) => Some(r.keys.iter().position(|k| k == key).ok_or_else(|| {
+            AppError::Usage(format!(
+                "--by {key}: not a varied key of the sweep (those are: {})",
+                r.keys.join(", ")
+            ))
+        })?),
+    };
+    let decided = r.points.iter().filter(|p| p.claims.is_ok()).count();
+    println!(
+        "{}: {} points, {decided} with every {} complete",
+        dir.display(),
+        r.points.len(),
+        if r.test == "test1" {
+            "method"
+        } else {
+            "strategy"
+        }
+    );
+    let mut columns: Vec<(String, Vec<(usize, usize)>)> = vec![("all".into(), r.shares(None))];
+    if let Some(k) = by {
+        let mut values: Vec<&str> = r.points.iter().map(|p| p.values[k].as_str()).collect();
+        values.sort_unstable();
+        values.dedup();
+        for v in values {
+            columns.push((format!("{}={v}", r.keys[k]), r.shares(Some((k, v)))));
+        }
+    }
+    for (name, shares) in &columns {
+        println!(
+            "
+{name}:"
+        );
+        for (text, (holds, of)) in r.claim_texts().iter().zip(shares) {
+            println!("  {holds:>4} of {of:<4} {text}");
+        }
+    }
+    println!(
+        "
+wrote {} (and .parquet)",
         r.table.display()
     );
     Ok(())
 }
+
+/// The exit status of a sweep that wrote its table but has runs that did not complete.
+const SWEEP_INCOMPLETE: u8 = 3;
 
 /// `evsim compare INPUT... --out DIR`.
 fn compare(inputs: &[PathBuf], out: &Path) -> Result<(), AppError> {

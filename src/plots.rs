@@ -754,7 +754,7 @@ pub fn draw_all(
             .ok_or_else(|| AppError::Internal(format!("no data for `{key}`")))?;
         Ok(Run {
             series,
-            path: run_dir(out, test, key).join("timeseries.csv"),
+            path: crate::series::file_in(&run_dir(out, test, key))?,
         })
     };
     let mut pngs = Vec::new();
@@ -897,7 +897,7 @@ fn full_3d_figure(out: &Path, report: &Report, dir: &Path) -> Result<Option<Path
     {
         let mut curves = Vec::new();
         for run in r.runs.iter().filter(|run| run.metrics.is_some()) {
-            let path = run_dir(out, &r.variant.folder(&r.test), &run.key).join("timeseries.csv");
+            let path = crate::series::file_in(&run_dir(out, &r.variant.folder(&r.test), &run.key))?;
             let series = Series::read(&path)?;
             let y = series.col("lateral_error_m", &path)?;
             curves.push(Curve {

@@ -31,10 +31,19 @@ pub fn fnv1a64(bytes: &[u8]) -> String {
 /// A run named by what differs from its scenario file: `test2 (controller.strategy="s1a")`,
 /// or the scenario's `name` alone without overrides.
 pub fn run_name(name: &str, overrides: &[String]) -> String {
-    if overrides.is_empty() {
+    // The time-series format changes the output, not the run.
+    let differs: Vec<&str> = overrides
+        .iter()
+        .map(String::as_str)
+        .filter(|o| {
+            o.split_once('=')
+                .is_none_or(|(k, _)| k.trim() != crate::runner::FORMAT_KEY)
+        })
+        .collect();
+    if differs.is_empty() {
         name.to_string()
     } else {
-        format!("{name} ({})", overrides.join(", "))
+        format!("{name} ({})", differs.join(", "))
     }
 }
 

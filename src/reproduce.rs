@@ -61,6 +61,8 @@ pub struct Options {
     pub equal_distance: bool,
     /// No progress bars.
     pub quiet: bool,
+    /// The runs' time-series format (default: the scenarios' `log_format`).
+    pub format: Option<evsim_sim::output::SeriesFormat>,
 }
 
 /// How the chassis moves in a run of the paper's tests.
@@ -202,6 +204,37 @@ impl PaperValues {
             path: path.to_path_buf(),
             message: evsim_vehicle::toml_error_message(&text, &e),
         })
+    }
+}
+
+/// What the report reads from a run's summary: a `Summary` just made, or a `summary.json`
+/// read back (its other fields are ignored).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct SummaryNumbers {
+    /// Σ∫P_in dt, Wh.
+    pub energy_wh: f64,
+    /// Distance, m.
+    pub distance_m: f64,
+    /// RMS speed error, m/s.
+    pub rms_speed_error_mps: f64,
+    /// Final SOC.
+    pub final_soc: f64,
+    /// Worst joint error, m.
+    pub max_joint_error_m: f64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+}
+
+impl From<&evsim_sim::output::Summary> for SummaryNumbers {
+    fn from(s: &evsim_sim::output::Summary) -> Self {
+        Self {
+            energy_wh: s.energy_wh,
+            distance_m: s.distance_m,
+            rms_speed_error_mps: s.rms_speed_error_mps,
+            final_soc: s.final_soc,
+            max_joint_error_m: s.max_joint_error_m,
+            wall_time_s: s.wall_time_s,
+        }
     }
 }
 
@@ -350,6 +383,7 @@ pub fn plan(scenarios: &Path, out: &Path, opts: &Options) -> Result<Vec<Planned>
                     overrides.push(format!("duration_s={QUICK_TEST2_S}"));
                 }
                 overrides.extend(shape.iter().cloned());
+                overrides.extend(opts.format.map(crate::runner::format_override));
                 planned.push(Planned {
                     test,
                     variant,
@@ -394,7 +428,7 @@ pub fn reproduce(scenarios: &Path, out: &Path, opts: &Options) -> Result<Report,
     let mut test2 = Vec::new();
     let mut data: BTreeMap<String, Series> = BTreeMap::new();
     for (p, summary) in locked.iter().zip(locked_results.into_iter().flatten()) {
-        let path = p.spec.out.join("timeseries.csv");
+        let path = crate::series::file_in(&p.spec.out)?;
         let series = Series::read(&path)?;
         let (window, table) = if p.test == "test1" {
             (Some(paper.test1.window_s), &paper.test1.energy_wh)
@@ -404,9 +438,8 @@ pub fn reproduce(scenarios: &Path, out: &Path, opts: &Options) -> Result<Report,
         let m = metrics(
             p.key,
             p.label,
-            &summary,
+            &(&summary).into(),
             &series,
-            &path,
             window,
             table.get(p.key).copied(),
         )?;
@@ -419,19 +452,12 @@ pub fn reproduce(scenarios: &Path, out: &Path, opts: &Options) -> Result<Report,
     }
     let s3_reduction_vs_s1a_pct = reduction_pct(&test2);
     let mut claims = Vec::new();
-    if !test1.is_empty() {
-        claims.extend(test1_claims(&test1, &data, &paper, &out.join("test1"))?);
+    for (test, runs) in [("test1", &test1), ("test2", &test2)] {
+        if !runs.is_empty() {
+            claims.extend(test_claims(test, runs, &data, &paper)?);
+        }
     }
-    if !test2.is_empty() {
-        claims.extend(test2_claims(
-            &test2,
-            &data,
-            &paper,
-            s3_reduction_vs_s1a_pct,
-            &out.join("test2"),
-        )?);
-    }
-    let (catch_up, full_3d): (Vec<_>, Vec<_>) = variant_reports(out, &paper, variants)?
+    let (catch_up, full_3d): (Vec<_>, Vec<_>) = variant_reports(&paper, variants)?
         .into_iter()
         .partition(|r| r.variant == Variant::CatchUp);
     let report = Report {
@@ -462,7 +488,6 @@ fn reduction_pct(test2: &[RunMetrics]) -> Option<f64> {
 
 /// The runs of the variants measured and their claims decided, per test and variant.
 fn variant_reports(
-    out: &Path,
     paper: &PaperValues,
     runs: Vec<(&Planned, Result<evsim_sim::output::Summary, AppError>)>,
 ) -> Result<Vec<Report3d>, AppError> {
@@ -481,11 +506,16 @@ fn variant_reports(
         };
         match result {
             Ok(summary) => {
-                let path = p.spec.out.join("timeseries.csv");
+                let path = crate::series::file_in(&p.spec.out)?;
                 let series = Series::read(&path)?;
                 let window = (p.test == "test1").then_some(paper.test1.window_s);
                 run.metrics = Some(metrics(
-                    p.key, p.label, &summary, &series, &path, window, None,
+                    p.key,
+                    p.label,
+                    &(&summary).into(),
+                    &series,
+                    window,
+                    None,
                 )?);
                 let max_abs = |col: &str| -> Result<f64, AppError> {
                     Ok(series
@@ -529,12 +559,7 @@ fn variant_reports(
         let series = data
             .remove(&(r.test.clone(), r.variant))
             .unwrap_or_default();
-        let dir = out.join(r.variant.folder(&r.test));
-        r.claims = if r.test == "test1" {
-            test1_claims(&runs, &series, paper, &dir)?
-        } else {
-            test2_claims(&runs, &series, paper, reduction_pct(&runs), &dir)?
-        };
+        r.claims = test_claims(&r.test, &runs, &series, paper)?;
     }
     Ok(reports)
 }
@@ -543,15 +568,17 @@ fn energy(runs: &[RunMetrics], key: &str) -> Option<f64> {
     runs.iter().find(|r| r.key == key).map(|r| r.energy_wh)
 }
 
-fn metrics(
+/// The metrics of run `key` from its summary and its time series; `window` is Test 1's
+/// evaluation window (the slip statistics), none for Test 2.
+pub fn metrics(
     key: &str,
     label: &str,
-    s: &evsim_sim::output::Summary,
+    s: &SummaryNumbers,
     series: &Series,
-    path: &Path,
     window: Option<[f64; 2]>,
     paper_energy_wh: Option<f64>,
 ) -> Result<RunMetrics, AppError> {
+    let path = series.path();
     let (mut slip_index_mean, mut slip_index_max, mut front_slip_max, mut rear_slip_max) =
         (None, None, None, None);
     if let Some(w) = window {
@@ -638,12 +665,26 @@ pub fn slip_index_in_window(
         .unzip())
 }
 
-/// Test 1's claims from its runs (their files in `dir`).
+/// The claims of `test` (`test1` or `test2`) decided from its runs: the metrics of every method
+/// or strategy, and their time series by key.
+pub fn test_claims(
+    test: &str,
+    runs: &[RunMetrics],
+    data: &BTreeMap<String, Series>,
+    paper: &PaperValues,
+) -> Result<Vec<Claim>, AppError> {
+    if test == "test1" {
+        test1_claims(runs, data, paper)
+    } else {
+        test2_claims(runs, data, paper, reduction_pct(runs))
+    }
+}
+
+/// Test 1's claims from its runs.
 fn test1_claims(
     runs: &[RunMetrics],
     data: &BTreeMap<String, Series>,
     paper: &PaperValues,
-    dir: &Path,
 ) -> Result<Vec<Claim>, AppError> {
     let [m1, m2, m3, m4] = ["m1", "m2", "m3", "m4"].map(|k| get(runs, k));
     let (m1, m2, m3, m4) = (m1?, m2?, m3?, m4?);
@@ -682,7 +723,7 @@ fn test1_claims(
         let s = data
             .get(k)
             .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
-        slip_index_in_window(s, &dir.join(k).join("timeseries.csv"), window).map(|(_, index)| index)
+        slip_index_in_window(s, s.path(), window).map(|(_, index)| index)
     };
     let (s1, s2, s3, s4) = (series("m1")?, series("m2")?, series("m3")?, series("m4")?);
     let n = s1.len().min(s2.len()).min(s3.len()).min(s4.len());
@@ -719,13 +760,12 @@ fn test1_claims(
     Ok(claims)
 }
 
-/// Test 2's claims from its runs (their files in `dir`).
+/// Test 2's claims from its runs; `reduction` is S3's against S1-A, %.
 fn test2_claims(
     runs: &[RunMetrics],
     data: &BTreeMap<String, Series>,
     paper: &PaperValues,
     reduction: Option<f64>,
-    dir: &Path,
 ) -> Result<Vec<Claim>, AppError> {
     let e = |k: &str| get(runs, k).map(|r| r.energy_wh);
     let mut claims = Vec::new();
@@ -781,11 +821,10 @@ fn test2_claims(
     }
     // SOC: S3's curve stays on top (Fig. 11(b)).
     let soc = |k: &str| -> Result<Vec<f64>, AppError> {
-        let path = dir.join(k).join("timeseries.csv");
         let s = data
             .get(k)
             .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
-        Ok(s.col("soc", &path)?.to_vec())
+        Ok(s.col("soc", s.path())?.to_vec())
     };
     let s3_soc = soc("s3")?;
     let mut on_top = 0;

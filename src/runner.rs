@@ -1,11 +1,11 @@
-//! Running one scenario into a folder (`timeseries.csv`, `summary.json`), and many in parallel.
+//! Running one scenario into a folder (its time series, `summary.json`), and many in parallel.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use evsim_sim::SimError;
 use evsim_sim::app::run_headless;
-use evsim_sim::output::{Summary, TimeSeriesWriter, write_json};
+use evsim_sim::output::{SeriesFormat, Summary, TimeSeriesWriter, write_json};
 use evsim_sim::{Scenario, Simulation};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -25,6 +25,14 @@ pub struct RunSpec {
     /// Name shown on the progress bar.
     pub label: String,
 }
+
+/// The override that writes a run's time series in `format` (`--format`).
+pub fn format_override(format: SeriesFormat) -> String {
+    format!("{FORMAT_KEY}=\"{}\"", format.name())
+}
+
+/// The scenario key of the time-series format: an output setting, left out of run names.
+pub const FORMAT_KEY: &str = "log_format";
 
 /// Steps between progress updates.
 const PROGRESS_EVERY_STEPS: u64 = 2000;
@@ -110,7 +118,7 @@ fn run_unchecked(
         Some((&scenario, &resolved)),
     )?;
     let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;
-    let log = TimeSeriesWriter::create(&spec.out.join("timeseries.csv"), &sim, every)?;
+    let log = TimeSeriesWriter::create(&spec.out, scenario.scenario.log_format, &sim, every)?;
     bar.set_length(sim.steps_total());
     bar.set_style(bar_style());
     bar.set_message(spec.label.clone());

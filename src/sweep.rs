@@ -361,6 +361,9 @@ pub struct SweepOptions {
     pub force: bool,
     /// No progress bar and no per-run lines.
     pub quiet: bool,
+    /// The runs' time-series format (default: the scenario's `log_format`); not part of the
+    /// sweep's identity, so shards may differ in it.
+    pub format: Option<evsim_sim::output::SeriesFormat>,
 }
 
 /// What a sweep did.
@@ -372,8 +375,9 @@ pub struct SweepReport {
     pub ran: usize,
     /// Skipped: complete with unchanged inputs.
     pub skipped: usize,
-    /// Failed, diverged or interrupted (in the table with their error).
-    pub failed: usize,
+    /// The runs that are not complete (failed, diverged, interrupted or not run), as
+    /// `id (status)`, in id order; the table has their errors.
+    pub incomplete: Vec<String>,
     /// The table written (CSV; the Parquet table is its `.parquet` sibling).
     pub table: PathBuf,
 }
@@ -428,7 +432,13 @@ pub fn sweep(spec_file: &Path, out: &Path, opts: &SweepOptions) -> Result<SweepR
         .iter()
         .map(|p| RunSpec {
             scenario: base.clone(),
-            overrides: spec.set.iter().cloned().chain(p.overrides()).collect(),
+            overrides: spec
+                .set
+                .iter()
+                .cloned()
+                .chain(p.overrides())
+                .chain(opts.format.map(crate::runner::format_override))
+                .collect(),
             out: out.join("runs").join(&p.id),
             label: p.label(),
         })
@@ -473,14 +483,14 @@ pub fn sweep(spec_file: &Path, out: &Path, opts: &SweepOptions) -> Result<SweepR
     }
     // The table says what every run of the shard is now, also after an interruption.
     let table = out.join(opts.shard.table_name());
-    let (header, rows, failed) = self::table(&sweep_id, &keys, &selected, &specs);
+    let (header, rows, incomplete) = self::table(&sweep_id, &keys, &selected, &specs);
     write_tables(&table, &header, &rows)?;
     results?;
     Ok(SweepReport {
         selected: specs.len(),
         ran: to_run.len(),
         skipped: specs.len() - to_run.len(),
-        failed,
+        incomplete,
         table,
     })
 }
@@ -532,14 +542,14 @@ fn is_done(spec: &RunSpec, r: &ResolvedScenario) -> bool {
         && summary["provenance"]["inputs_fnv1a64"].as_str() == now.as_deref()
 }
 
-/// The table of the `points` (run in `specs`' folders): its header, its rows, and how many
-/// runs did not complete.
+/// The table of the `points` (run in `specs`' folders): its header, its rows, and the runs
+/// that did not complete, as `id (status)`.
 fn table(
     sweep_id: &str,
     keys: &[String],
     points: &[&Point],
     specs: &[RunSpec],
-) -> (Vec<String>, Vec<Vec<String>>, usize) {
+) -> (Vec<String>, Vec<Vec<String>>, Vec<String>) {
     let header = ["sweep_id", "run_id"]
         .into_iter()
         .map(String::from)
@@ -547,7 +557,7 @@ fn table(
         .chain(["status", "error"].map(String::from))
         .chain(METRICS.map(String::from))
         .collect();
-    let mut failed = 0;
+    let mut incomplete = Vec::new();
     let mut rows = Vec::with_capacity(points.len());
     for (p, s) in points.iter().zip(specs) {
         let summary: serde_json::Value = std::fs::read_to_string(s.out.join("summary.json"))
@@ -556,7 +566,7 @@ fn table(
             .unwrap_or_default();
         let status = summary["status"].as_str().unwrap_or("not run").to_string();
         if status != "complete" {
-            failed += 1;
+            incomplete.push(format!("{} ({status})", p.id));
         }
         let error = summary["error"]
             .as_str()
@@ -584,7 +594,7 @@ fn table(
         }
         rows.push(row);
     }
-    (header, rows, failed)
+    (header, rows, incomplete)
 }
 
 /// Energy per distance of a run's summary, Wh/km (none for a run that did not move).
@@ -599,7 +609,14 @@ pub fn wh_per_km(summary: &serde_json::Value) -> Option<f64> {
 }
 
 /// Columns that stay text in the Parquet table even when their cells look like numbers.
-const TEXT_COLUMNS: [&str; 4] = ["sweep_id", "run_id", "status", "error"];
+const TEXT_COLUMNS: [&str; 6] = [
+    "sweep_id",
+    "run_id",
+    "status",
+    "error",
+    "runs",
+    "not decided because",
+];
 
 /// Writes a table as `csv` and as Parquet beside it (same stem, `.parquet`); returns the
 /// Parquet path. In the Parquet file a column is Float64 (empty cells null) when every cell
@@ -659,7 +676,7 @@ fn write_parquet(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result
 }
 
 /// The tables `input` names: a CSV file, or a folder's shard tables (else its `sweep.csv`).
-fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
+pub(crate) fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
     if !input.is_dir() {
         return Ok(vec![input.to_path_buf()]);
     }

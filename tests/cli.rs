@@ -41,6 +41,13 @@ impl Drop for Scratch {
     }
 }
 
+/// The CSV text of the time series in run folder `dir`, decompressed.
+fn series_text(dir: &Path) -> String {
+    evsim::series::file_in(dir)
+        .and_then(|p| evsim::series::text_of(&p))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn scratch(name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("evsim-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -198,8 +205,8 @@ fn run_writes_timeseries_and_summary_that_agree() {
         &std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    let mut reader =
-        csv::Reader::from_path(dir.join("timeseries.csv")).unwrap_or_else(|e| panic!("{e}"));
+    let text = series_text(&dir);
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header: Vec<String> = reader
         .headers()
         .map(|h| h.iter().map(String::from).collect())
@@ -261,6 +268,74 @@ fn run_writes_timeseries_and_summary_that_agree() {
     let e = last[col("e_wh")];
     assert!((integral_wh / e - 1.0).abs() < 0.01, "{integral_wh} vs {e}");
     assert!(summary["real_time_factor"].as_f64().unwrap_or(0.0) > 0.0);
+}
+
+#[test]
+fn every_time_series_format_holds_the_same_run() {
+    let dir = scratch("formats");
+    let scenario = repo().join("scenarios/accelerate.toml");
+    // 12 s at 0.01 s: 1201 rows, more than one Parquet row group of 1024.
+    let run = |name: &str, extra: &[&str]| {
+        let out_dir = dir.join(name);
+        let mut args = vec!["--set", "duration_s=12"];
+        args.extend_from_slice(extra);
+        let out = run_into(&scenario, &out_dir, &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        // The format is output, not part of what the run is: the name leaves it out.
+        let line = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(line.starts_with("accelerate (duration_s=12):"), "{line}");
+        let series: Vec<String> = std::fs::read_dir(&out_dir)
+            .map(|d| d.filter_map(Result::ok))
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.file_name().into_string().ok())
+            .filter(|n| n.starts_with("timeseries"))
+            .collect();
+        (out_dir, series)
+    };
+    let (gz, files) = run("default", &[]);
+    assert_eq!(files, ["timeseries.csv.gz"]);
+    let (csv, files) = run("csv", &["--format", "csv"]);
+    assert_eq!(files, ["timeseries.csv"]);
+    let (parquet, files) = run("parquet", &["--set", "log_format=parquet"]);
+    assert_eq!(files, ["timeseries.parquet"]);
+    // The compressed file holds exactly the plain one.
+    let text = std::fs::read_to_string(csv.join("timeseries.csv")).unwrap_or_default();
+    assert!(text.len() > 100_000 && series_text(&gz) == text);
+    // Parquet keeps the full values: the CSV's are they, rounded to 9 significant digits and
+    // 9 decimals.
+    let read = |d: &Path| {
+        let path = evsim::series::file_in(d).unwrap_or_else(|e| panic!("{e}"));
+        let series = evsim::series::Series::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        (path, series)
+    };
+    let ((cp, c), (pp, p)) = (read(&csv), read(&parquet));
+    let header = text.lines().next().unwrap_or_default();
+    assert!(header.split(',').count() > 30);
+    for name in header.split(',') {
+        let (a, b) = (
+            c.col(name, &cp).unwrap_or_else(|e| panic!("{e}")),
+            p.col(name, &pp).unwrap_or_else(|e| panic!("{e}")),
+        );
+        assert_eq!(a.len(), 1201, "{name}");
+        assert_eq!(a.len(), b.len(), "{name}");
+        for (x, y) in a.iter().zip(b) {
+            assert!(
+                (x - y).abs() <= 5.000_001e-9 * y.abs() + 5.000_001e-10,
+                "{name}: {x} vs {y}"
+            );
+        }
+    }
+    // A format that does not exist is named, with the ones that do.
+    let out = run_into(&scenario, &dir.join("bad"), &["--set", "log_format=xml"]);
+    assert_one_line_error(&out, &["log_format", "xml", "csv.gz", "parquet"]);
+    let out = run_into(&scenario, &dir.join("bad2"), &["--format", "xml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("csv.gz, csv, parquet"));
 }
 
 #[test]
@@ -534,7 +609,7 @@ fn a_rollover_stops_the_run_with_a_summary_and_a_non_zero_exit() {
     assert!(t_lift > 0.5 && t_lift < t_roll && t_roll < 2.0, "{summary}");
     assert!((summary["duration_s"].as_f64().unwrap_or(0.0) - t_roll).abs() < 1e-9);
     // The time series ends at the step that stopped the run.
-    let series = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap_or_default();
+    let series = series_text(&out_dir);
     let last_t: f64 = series
         .lines()
         .last()
@@ -656,8 +731,8 @@ fn the_summary_reports_what_each_motor_needed_and_the_limits_it_hit() {
         assert_eq!(num(&m["power_limited_s"]), 0.0);
     }
     // The time series shows the pack's current within its limit and the derating.
-    let mut reader =
-        csv::Reader::from_path(dir.join("timeseries.csv")).unwrap_or_else(|e| panic!("{e}"));
+    let text = series_text(&dir);
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader.headers().cloned().unwrap_or_default();
     let col = |name: &str| {
         header
@@ -770,7 +845,7 @@ fn bench_runs_and_reports_its_measures() {
         (v["bodies"].as_u64(), v["joints"].as_u64()),
         (Some(4), Some(3))
     );
-    assert!(dir.join("timeseries.csv").exists());
+    assert!(dir.join("timeseries.csv.gz").exists());
 }
 
 #[test]
@@ -815,10 +890,10 @@ fn sigint_stops_a_run_cleanly_with_exit_130() {
         .unwrap_or_else(|e| panic!("cannot run evsim: {e}"));
     // Wait until it has logged something (its handler is installed before it starts to log),
     // then interrupt it mid-run.
-    let partial = out_dir.join("timeseries.csv.partial");
+    let partial = out_dir.join("timeseries.csv.gz.partial");
     let logged = (0..2400).any(|_| {
         std::thread::sleep(std::time::Duration::from_millis(25));
-        std::fs::metadata(&partial).is_ok_and(|m| m.len() > 50_000)
+        std::fs::metadata(&partial).is_ok_and(|m| m.len() > 20_000)
     });
     assert!(logged, "the run logged nothing in 60 s");
     let killed = Command::new("kill")
@@ -836,8 +911,9 @@ fn sigint_stops_a_run_cleanly_with_exit_130() {
     assert_eq!(summary["status"], "interrupted", "{summary}");
     let t_end = summary["duration_s"].as_f64().unwrap_or(f64::NAN);
     assert!(t_end > 0.0 && t_end < 1180.0, "{summary}");
-    // The time series is whole: every row complete, the last one at the stop, no partial file.
-    let series = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap_or_default();
+    // The time series is whole (the gzip stream ends): every row complete, the last one at the
+    // stop, no partial file.
+    let series = series_text(&out_dir);
     let mut lines = series.lines();
     let width = lines.next().map_or(0, |h| h.split(',').count());
     let rows: Vec<&str> = lines.collect();
@@ -876,7 +952,7 @@ fn a_non_empty_output_folder_is_refused_unless_forced() {
     assert!(run(true).status.success());
     assert!(!out_dir.join("timeseries.csv.partial").exists());
     let summary = std::fs::read_to_string(out_dir.join("summary.json")).unwrap_or_default();
-    assert!(!summary.contains("stale") && out_dir.join("timeseries.csv").exists());
+    assert!(!summary.contains("stale") && out_dir.join("timeseries.csv.gz").exists());
     // A folder evsim did not make is never emptied, even with --force.
     let mine = dir.join("mine");
     std::fs::create_dir_all(&mine).unwrap_or_else(|e| panic!("{e}"));
@@ -920,7 +996,7 @@ fn built_in_defaults_do_not_depend_on_the_working_directory() {
         "--json",
     ]));
     assert_eq!(v["steps"], 1000);
-    assert!(cwd.join("bench/timeseries.csv").exists());
+    assert!(cwd.join("bench/timeseries.csv.gz").exists());
     let v = json_of(&here(&[
         "maneuver",
         "step-steer",
@@ -936,7 +1012,7 @@ fn built_in_defaults_do_not_depend_on_the_working_directory() {
         String::from_utf8_lossy(&out.stderr)
     );
     for m in 1..=4 {
-        let f = cwd.join(format!("results/test1/m{m}/timeseries.csv"));
+        let f = cwd.join(format!("results/test1/m{m}/timeseries.csv.gz"));
         assert!(f.exists(), "{} missing", f.display());
     }
     assert!(cwd.join("results/report.md").exists());

@@ -213,8 +213,9 @@ fn mu_split_yaw_acceleration_follows_the_braking_force_difference() {
     let model = table_a1();
     let cog = model.cog_cs();
     let iz = model.yaw_inertia_kgm2();
-    let series =
-        std::fs::read_to_string(out.0.join("no_driver/timeseries.csv")).unwrap_or_default();
+    let series = evsim::series::file_in(&out.0.join("no_driver"))
+        .and_then(|p| evsim::series::text_of(&p))
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut rows = csv::Reader::from_reader(series.as_bytes());
     let header: Vec<String> = rows
         .headers()

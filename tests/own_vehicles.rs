@@ -124,7 +124,9 @@ fn template_and_run(
         ]),
         "run",
     );
-    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap_or_default();
+    let csv = evsim::series::file_in(&out)
+        .and_then(|p| evsim::series::text_of(&p))
+        .unwrap_or_else(|e| panic!("{e}"));
     let (t, v, e) = (
         column(&csv, "t_s"),
         column(&csv, "vx_mps"),

@@ -143,7 +143,7 @@ fn reproduce_all_writes_the_report_and_reproduces_the_orderings() {
     }
     for run in ["test1/m1", "test1/m4", "test2/s3", "test2/s4b"] {
         assert!(
-            out.join(run).join("timeseries.csv").exists()
+            out.join(run).join("timeseries.csv.gz").exists()
                 && out.join(run).join("summary.json").exists()
         );
     }

@@ -258,11 +258,24 @@ fn a_failing_case_is_recorded_and_the_others_complete() {
         "[[case]]\nfriction.mu = 0.5\n[[case]]\nfriction.mu = -1.0\n[[case]]\nfriction.mu = 0.807\n",
     );
     let out = dir.0.join("out");
-    let stdout = ok(&evsim(&["sweep", s(&spec), "--out", s(&out), "--quiet"]));
+    // The sweep goes on and writes its table, but exits with 3 and one line naming the run,
+    // so that a job array sees it.
+    let run = evsim(&["sweep", s(&spec), "--out", s(&out), "--quiet"]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr),
+    );
+    assert_eq!(run.status.code(), Some(3), "{stderr}");
     assert!(
         stdout
             .contains("3 runs, 3 run now, 0 skipped (complete, inputs unchanged), 1 not complete"),
         "{stdout}"
+    );
+    assert!(
+        stderr.lines().count() == 1
+            && stderr.starts_with("error: 1 of 3 runs are not complete")
+            && stderr.contains("sweep.csv): 0001 (failed)"),
+        "{stderr}"
     );
     let table = rows(&out.join("sweep.csv"));
     let status: Vec<&str> = table[1..].iter().map(|r| r[3].as_str()).collect();
@@ -342,7 +355,7 @@ fn a_run_records_what_it_was() {
     let copy = dir.0.join("copy.toml");
     std::fs::copy(first.join("scenario.resolved.toml"), &copy).unwrap_or_else(|e| panic!("{e}"));
     ok(&evsim(&["run", s(&copy), "--out", s(&second), "--quiet"]));
-    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).unwrap_or_default();
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv.gz")).unwrap_or_default();
     assert!(!csv(&first).is_empty());
     assert!(
         csv(&first) == csv(&second),
@@ -436,8 +449,9 @@ fn a_sampled_parameter_file_value_reaches_the_vehicle() {
 
 #[test]
 fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
-    // The shipped study: every key reaches the scenario or the parameter file, and one shard of
-    // one run (an NEDC with S1-A, following the speed) completes.
+    // The shipped study: every key reaches the scenario or the parameter file (a friction
+    // window by its index), and one shard of one run (an NEDC with S1-A, following the speed)
+    // completes.
     let dir = scratch("unknowns");
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps/paper_unknowns.toml");
     let out = dir.0.join("out");
@@ -447,10 +461,10 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
         "--out",
         s(&out),
         "--shard",
-        "0/112",
+        "0/224",
         "--quiet",
     ]));
-    let table = rows(&out.join("sweep.shard-0-of-112.csv"));
+    let table = rows(&out.join("sweep.shard-0-of-224.csv"));
     assert_eq!(table.len(), 2, "{table:?}");
     let status = table[0].iter().position(|h| h == "status").unwrap_or(0);
     assert_eq!(table[1][status], "complete", "{table:?}");
@@ -459,4 +473,104 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
             .iter()
             .any(|h| h == "vehicle_overrides.motors.rear.r_c_ohm")
     );
+    let col = |name: &str| {
+        table[0]
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or(usize::MAX)
+    };
+    let sampled: f64 = table[1][col("friction.windows[3].end_s")]
+        .parse()
+        .unwrap_or(f64::NAN);
+    assert!((1042.5..=1065.0).contains(&sampled), "{table:?}");
+    let resolved: toml::Table =
+        std::fs::read_to_string(out.join("runs/0000/scenario.resolved.toml"))
+            .ok()
+            .and_then(|t| toml::from_str(&t).ok())
+            .unwrap_or_default();
+    let windows = resolved["friction"]["windows"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    assert_eq!(windows.len(), 4, "{resolved}");
+    assert_eq!(windows[3]["end_s"].as_float(), Some(sampled));
+    assert_eq!(windows[3]["start_s"].as_float(), Some(1035.0));
+}
+
+#[test]
+fn sweep_claims_decide_each_point_as_reproduce_does() {
+    // Test 1's four methods at the reproduction's own point (friction.mu = 0.807 is test1.toml's)
+    // and at a point whose runs all fail: the first point's claims are reproduce's, verdict for
+    // verdict; the second is not decided, and says why.
+    let dir = scratch("claims");
+    let test1 = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/test1.toml");
+    let methods = dir.0.join("methods.toml");
+    std::fs::write(
+        &methods,
+        format!(
+            "scenario = {:?}\n[grid]\ncontroller.method = [\"m1\", \"m2\", \"m3\", \"m4\"]\nfriction.mu = [0.807, -1.0]\n",
+            test1.display().to_string()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.0.join("sweep");
+    let run = evsim(&["sweep", s(&methods), "--out", s(&out), "--quiet"]);
+    assert_eq!(
+        run.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let printed = ok(&evsim(&["sweep", "claims", s(&out), "--by", "friction.mu"]));
+    assert!(
+        printed.contains("2 points, 1 with every method complete"),
+        "{printed}"
+    );
+    let reproduced = dir.0.join("reproduced");
+    ok(&evsim(&[
+        "reproduce",
+        "test1",
+        "--quiet",
+        "--out",
+        s(&reproduced),
+    ]));
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(reproduced.join("report.json")).unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    let claims = report["claims"].as_array().cloned().unwrap_or_default();
+    assert_eq!(claims.len(), 6, "{report}");
+    let table = rows(&out.join("claims.csv"));
+    assert_eq!(table.len(), 3, "{table:?}");
+    let (header, first, second) = (&table[0], &table[1], &table[2]);
+    assert_eq!(header[0], "friction.mu");
+    assert_eq!(first[0], "0.807");
+    for c in &claims {
+        let text = c["claim"].as_str().unwrap_or_default();
+        let k = header
+            .iter()
+            .position(|h| h == text)
+            .unwrap_or_else(|| panic!("no column for `{text}` in {header:?}"));
+        let verdict = if c["reproduced"] == true { "1" } else { "0" };
+        assert_eq!(first[k], verdict, "{text}");
+        assert_eq!(second[k], "", "{text}");
+    }
+    assert!(
+        second
+            .last()
+            .is_some_and(|why| why.contains("(m1) is failed")),
+        "{second:?}"
+    );
+    // A sweep that varies neither the method nor the strategy has no claims to decide.
+    let plain = dir.0.join("plain");
+    ok(&evsim(&[
+        "sweep",
+        s(&spec(&dir.0, "mu.toml", "[grid]\nfriction.mu = [0.5]\n")),
+        "--out",
+        s(&plain),
+        "--quiet",
+    ]));
+    let bad = evsim(&["sweep", "claims", s(&plain)]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("controller.method"));
 }

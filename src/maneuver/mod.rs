@@ -1,7 +1,7 @@
 //! The manoeuvre library (`evsim maneuver NAME`): the standard lateral-dynamics tests, each
 //! built as one or more ordinary scenarios from the vehicle's geometry and run through the
 //! usual runner, so every run leaves its `scenario.toml` (rerunnable with `evsim run`),
-//! `timeseries.csv` and `summary.json`. The metrics are plain functions of the logged time
+//! time series and `summary.json`. The metrics are plain functions of the logged time
 //! series ([`metrics`]); the manoeuvre writes them to `maneuver.json` with its figure.
 //!
 //! - `constant-radius`: ISO 4138 steady-state circular driving, constant-radius method with
@@ -463,7 +463,7 @@ impl Ctx {
             self.maneuver.name(),
             stop_reason.as_deref().unwrap_or("complete")
         );
-        let csv = dir.join("timeseries.csv");
+        let csv = crate::series::file_in(&dir)?;
         let series = Series::read(&csv)?;
         self.runs.push(json!({
             "folder": sub.unwrap_or("."),

@@ -1,16 +1,21 @@
-//! Output of a run: `timeseries.csv` (one row every `log_every_s`) and `summary.json`.
+//! Output of a run: its time series (one row every `log_every_s`, as `timeseries.csv.gz`,
+//! `timeseries.csv` or `timeseries.parquet`) and `summary.json`.
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use serde::Serialize;
+use arrow_array::{ArrayRef, Float64Array, RecordBatch};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 use crate::sim::Simulation;
 
-/// One vehicle-level column of `timeseries.csv`: its name, its unit and how to read it.
+/// One vehicle-level column of the time series: its name, its unit and how to read it.
 pub struct Column {
     /// Header name.
     pub name: &'static str,
@@ -345,14 +350,175 @@ pub fn columns(sim: &Simulation) -> Vec<String> {
     layout(sim).into_iter().map(|(n, _)| n).collect()
 }
 
-/// Writes `timeseries.csv` rows at a fixed interval of steps.
+/// The file format of a run's time series (the scenario's `log_format`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SeriesFormat {
+    /// CSV text compressed with gzip (`timeseries.csv.gz`), the default: a quarter of the plain
+    /// file's size, and read as it is by pandas, polars and `zcat`.
+    #[default]
+    #[serde(rename = "csv.gz")]
+    CsvGz,
+    /// Plain CSV text (`timeseries.csv`).
+    #[serde(rename = "csv")]
+    Csv,
+    /// Apache Parquet (`timeseries.parquet`): every column Float64 at full precision,
+    /// byte-stream-split and gzip-compressed, in row groups of [`PARQUET_ROWS_PER_GROUP`] rows.
+    #[serde(rename = "parquet")]
+    Parquet,
+}
+
+impl SeriesFormat {
+    /// Every format.
+    pub const ALL: [Self; 3] = [Self::CsvGz, Self::Csv, Self::Parquet];
+
+    /// Its name in a scenario and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::CsvGz => "csv.gz",
+            Self::Csv => "csv",
+            Self::Parquet => "parquet",
+        }
+    }
+
+    /// The name of a run's time-series file in this format.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Self::CsvGz => "timeseries.csv.gz",
+            Self::Csv => "timeseries.csv",
+            Self::Parquet => "timeseries.parquet",
+        }
+    }
+
+    /// The format `name` (as [`SeriesFormat::name`]) names, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// The format of a file by its name's ending (`.csv.gz`, `.csv`, `.parquet`), if any.
+    pub fn of_path(path: &Path) -> Option<Self> {
+        let name = path.file_name()?.to_str()?;
+        [Self::CsvGz, Self::Parquet, Self::Csv]
+            .into_iter()
+            .find(|f| name.ends_with(&f.file_name()["timeseries".len()..]))
+    }
+}
+
+impl std::str::FromStr for SeriesFormat {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::from_name(name).ok_or_else(|| {
+            format!(
+                "unknown time-series format `{name}`; give one of {}",
+                Self::ALL.map(Self::name).join(", ")
+            )
+        })
+    }
+}
+
+/// Rows of a Parquet time series per row group (and per batch buffered before it is encoded):
+/// 1024 rows of 80 columns are 0.65 MB, so a run's memory stays small however long it is.
+pub const PARQUET_ROWS_PER_GROUP: usize = 1024;
+
+/// The text file under a CSV writer: plain, or through a gzip encoder.
+enum TextFile {
+    Plain(BufWriter<File>),
+    Gz(flate2::write::GzEncoder<BufWriter<File>>),
+}
+
+impl Write for TextFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Self::Plain(w) => w.write(buf),
+            Self::Gz(w) => w.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Self::Plain(w) => w.flush(),
+            Self::Gz(w) => w.flush(),
+        }
+    }
+}
+
+impl TextFile {
+    /// Writes what is buffered (and the gzip trailer).
+    fn finish(self) -> std::io::Result<()> {
+        match self {
+            Self::Plain(mut w) => w.flush(),
+            Self::Gz(w) => w.finish()?.flush(),
+        }
+    }
+}
+
+/// A Parquet time series: rows buffered by column, written a row group at a time.
+struct ParquetSink {
+    writer: ArrowWriter<File>,
+    schema: SchemaRef,
+    columns: Vec<Vec<f64>>,
+}
+
+impl ParquetSink {
+    fn create(file: File, header: &[String]) -> Result<Self, parquet::errors::ParquetError> {
+        use parquet::basic::{Compression, Encoding, GzipLevel};
+        use parquet::file::properties::WriterProperties;
+        let schema: SchemaRef = Arc::new(Schema::new(
+            header
+                .iter()
+                .map(|n| Field::new(n, DataType::Float64, false))
+                .collect::<Vec<_>>(),
+        ));
+        // Byte-stream split puts the exponent and high mantissa bytes of neighbouring samples
+        // side by side, where gzip finds them alike (a smooth signal in plain encoding barely
+        // compresses).
+        let properties = WriterProperties::builder()
+            .set_dictionary_enabled(false)
+            .set_encoding(Encoding::BYTE_STREAM_SPLIT)
+            .set_compression(Compression::GZIP(GzipLevel::default()))
+            .set_max_row_group_row_count(Some(PARQUET_ROWS_PER_GROUP))
+            .build();
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(properties))?;
+        Ok(Self {
+            writer,
+            columns: vec![Vec::with_capacity(PARQUET_ROWS_PER_GROUP); header.len()],
+            schema,
+        })
+    }
+
+    /// Encodes the buffered rows.
+    fn write_batch(&mut self) -> Result<(), parquet::errors::ParquetError> {
+        if self.columns.first().is_none_or(Vec::is_empty) {
+            return Ok(());
+        }
+        let arrays: Vec<ArrayRef> = self
+            .columns
+            .iter_mut()
+            .map(|c| {
+                let values = std::mem::replace(c, Vec::with_capacity(PARQUET_ROWS_PER_GROUP));
+                Arc::new(Float64Array::from(values)) as ArrayRef
+            })
+            .collect();
+        let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
+        self.writer.write(&batch)
+    }
+}
+
+/// Where the rows go. The Parquet writer is not `Sync`, which a bevy resource must be; the
+/// mutex makes it so and costs nothing, as the writer only reaches it by `&mut` (`get_mut`).
+enum Sink {
+    Text(Box<csv::Writer<TextFile>>),
+    Parquet(Box<std::sync::Mutex<ParquetSink>>),
+}
+
+/// Writes a run's time series (in any [`SeriesFormat`]) at a fixed interval of steps.
 pub struct TimeSeriesWriter {
     /// The file being written, renamed to `path` by [`TimeSeriesWriter::finish`].
     partial: PathBuf,
     path: PathBuf,
     /// The step of the last row written.
     last_step: Option<u64>,
-    writer: csv::Writer<BufWriter<File>>,
+    sink: Sink,
     every_steps: u64,
     layout: Vec<ColumnRef>,
     field: String,
@@ -360,31 +526,68 @@ pub struct TimeSeriesWriter {
 }
 
 impl TimeSeriesWriter {
-    /// Creates the file and writes the header of `sim`'s columns. It is written as
-    /// `path` + `.partial` and renamed to `path` by [`TimeSeriesWriter::finish`], so a run
-    /// that was killed never leaves a file that looks finished.
-    pub fn create(path: &Path, sim: &Simulation, every_steps: u64) -> Result<Self, SimError> {
-        let partial = partial_name(path);
+    /// Creates `dir`'s time-series file in `format` and writes the header of `sim`'s columns;
+    /// the files of the other formats left in `dir` by an earlier run are removed. It is
+    /// written as its name + `.partial` and renamed by [`TimeSeriesWriter::finish`], so a
+    /// run that was killed never leaves a file that looks finished.
+    pub fn create(
+        dir: &Path,
+        format: SeriesFormat,
+        sim: &Simulation,
+        every_steps: u64,
+    ) -> Result<Self, SimError> {
+        for stale in SeriesFormat::ALL.map(|f| dir.join(f.file_name())) {
+            match std::fs::remove_file(&stale) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(SimError::write(stale, e));
+                }
+                _ => {}
+            }
+        }
+        let path = dir.join(format.file_name());
+        let partial = partial_name(&path);
         let file =
             File::create(&partial).map_err(|source| SimError::write(partial.clone(), source))?;
-        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         let (header, layout): (Vec<String>, Vec<ColumnRef>) = layout(sim).into_iter().unzip();
-        writer
-            .write_record(&header)
-            .map_err(|source| SimError::Csv {
-                file: path.to_path_buf(),
-                source,
-            })?;
+        let sink = match format {
+            SeriesFormat::Csv | SeriesFormat::CsvGz => {
+                let file = BufWriter::new(file);
+                let text = if format == SeriesFormat::CsvGz {
+                    TextFile::Gz(flate2::write::GzEncoder::new(
+                        file,
+                        flate2::Compression::default(),
+                    ))
+                } else {
+                    TextFile::Plain(file)
+                };
+                let mut writer = csv::Writer::from_writer(text);
+                writer
+                    .write_record(&header)
+                    .map_err(|source| SimError::Csv {
+                        file: path.clone(),
+                        source,
+                    })?;
+                Sink::Text(Box::new(writer))
+            }
+            SeriesFormat::Parquet => Sink::Parquet(Box::new(std::sync::Mutex::new(
+                ParquetSink::create(file, &header).map_err(|e| parquet_error(&path, e))?,
+            ))),
+        };
         Ok(Self {
             partial,
-            path: path.to_path_buf(),
+            path,
             last_step: None,
-            writer,
+            sink,
             every_steps: every_steps.max(1),
             layout,
             field: String::with_capacity(32),
             scratch: String::with_capacity(32),
         })
+    }
+
+    /// The file it writes (once finished).
+    pub fn path(&self) -> &Path {
+        &self.path
     }
 
     /// Writes a row if the simulation is at a logging instant (always at step 0), or has just
@@ -397,45 +600,82 @@ impl TimeSeriesWriter {
             return Ok(());
         }
         self.last_step = Some(step);
-        let csv_err = |source| SimError::Csv {
-            file: self.path.clone(),
-            source,
-        };
-        for c in &self.layout {
-            let v = match *c {
-                ColumnRef::Vehicle(k) => (COLUMNS[k].value)(sim),
-                ColumnRef::Wheel(k, i) => (WHEEL_COLUMNS[k].value)(sim, i),
-                ColumnRef::Vectoring(k) => (VECTORING_COLUMNS[k].value)(sim),
-            };
-            write_value(&mut self.field, &mut self.scratch, v);
-            self.writer.write_field(&self.field).map_err(csv_err)?;
+        let values = self.layout.iter().map(|c| match *c {
+            ColumnRef::Vehicle(k) => (COLUMNS[k].value)(sim),
+            ColumnRef::Wheel(k, i) => (WHEEL_COLUMNS[k].value)(sim, i),
+            ColumnRef::Vectoring(k) => (VECTORING_COLUMNS[k].value)(sim),
+        });
+        match &mut self.sink {
+            Sink::Text(writer) => {
+                let csv_err = |source| SimError::Csv {
+                    file: self.path.clone(),
+                    source,
+                };
+                for v in values {
+                    write_value(&mut self.field, &mut self.scratch, v);
+                    writer.write_field(&self.field).map_err(csv_err)?;
+                }
+                writer
+                    .write_record(std::iter::empty::<&[u8]>())
+                    .map_err(csv_err)
+            }
+            Sink::Parquet(sink) => {
+                let sink = sink
+                    .get_mut()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                for (column, v) in sink.columns.iter_mut().zip(values) {
+                    column.push(v);
+                }
+                if sink.columns[0].len() >= PARQUET_ROWS_PER_GROUP {
+                    sink.write_batch()
+                        .map_err(|e| parquet_error(&self.path, e))?;
+                }
+                Ok(())
+            }
         }
-        self.writer
-            .write_record(std::iter::empty::<&[u8]>())
-            .map_err(csv_err)
     }
 
-    /// Flushes the file.
-    pub fn finish(mut self) -> Result<(), SimError> {
-        self.writer
-            .flush()
-            .map_err(|source| SimError::write(self.partial.clone(), source))?;
+    /// Writes what is buffered, closes the file and gives it its name.
+    pub fn finish(self) -> Result<(), SimError> {
+        let write_err = |source| SimError::write(self.partial.clone(), source);
+        match self.sink {
+            Sink::Text(writer) => writer
+                .into_inner()
+                .map_err(|e| write_err(std::io::Error::other(e.to_string())))?
+                .finish()
+                .map_err(write_err)?,
+            Sink::Parquet(sink) => {
+                let mut sink = sink
+                    .into_inner()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                sink.write_batch()
+                    .and_then(|()| sink.writer.close().map(drop))
+                    .map_err(|e| parquet_error(&self.path, e))?;
+            }
+        }
         std::fs::rename(&self.partial, &self.path)
             .map_err(|source| SimError::write(self.path.clone(), source))
     }
 }
 
-/// Significant digits of the values in `timeseries.csv` (enough to round-trip an f32, far
+/// A Parquet writer's error as a write error of `path`.
+fn parquet_error(path: &Path, e: parquet::errors::ParquetError) -> SimError {
+    SimError::write(path.to_path_buf(), std::io::Error::other(e))
+}
+
+/// Significant digits of the values in the CSV time series (enough to round-trip an f32, far
 /// below the model's and the solver's accuracy; `summary.json` keeps full precision).
 pub const SIGNIFICANT_DIGITS: usize = 9;
-/// Decimal places of the values in `timeseries.csv` at most: nothing finer than 10⁻⁹ of the
+/// Decimal places of the values in the CSV time series at most: nothing finer than 10⁻⁹ of the
 /// column's SI unit is written, so rounding noise such as 10⁻²⁷ N reads 0.
 pub const DECIMAL_PLACES: usize = 9;
 
 /// Writes `v` into `out` rounded to [`SIGNIFICANT_DIGITS`] significant digits and
 /// [`DECIMAL_PLACES`] decimals (the coarser binds), in the shorter of plain (`0.00125`) and
-/// exponent (`1.25e-7`) notation, with no trailing zeros; zero of either sign is `0`, and
-/// non-finite values are `NaN`, `inf`, `-inf`. `scratch` is a reused buffer.
+/// exponent (`1.25e-7`) notation, with no trailing zeros except that a plain whole number keeps
+/// one decimal (`1180.0`, zero of either sign `0.0`), so that every value reads as a float to
+/// readers that infer a column's type from its first rows (polars); non-finite values are
+/// `NaN`, `inf`, `-inf`. `scratch` is a reused buffer.
 fn write_value(out: &mut String, scratch: &mut String, v: f64) {
     out.clear();
     if !v.is_finite() {
@@ -464,7 +704,7 @@ fn write_value(out: &mut String, scratch: &mut String, v: f64) {
         .unwrap_or((mantissa.trim_start_matches('-'), ""));
     let all = int_part.bytes().chain(frac_part.bytes());
     let Some(lead) = all.clone().position(|b| b != b'0') else {
-        out.push('0');
+        out.push_str("0.0");
         return;
     };
     let first_exp = if exp_text.is_empty() {
@@ -477,7 +717,8 @@ fn write_value(out: &mut String, scratch: &mut String, v: f64) {
         digits.pop();
     }
     let n = digits.len() as i32;
-    // Plain: integer digits, then zeros or a point; or 0.000ddd.
+    // Plain: integer digits, then zeros or a point; or 0.000ddd (a whole number's `.0` is
+    // not counted, so that the choice is that of the shortest text).
     let plain_len = if first_exp >= n - 1 {
         first_exp + 1
     } else if first_exp >= 0 {
@@ -497,6 +738,9 @@ fn write_value(out: &mut String, scratch: &mut String, v: f64) {
                     out.push('.');
                 }
                 out.push(if k < n { digit(k) } else { '0' });
+            }
+            if first_exp >= n - 1 {
+                out.push_str(".0");
             }
         } else {
             out.push_str("0.");
@@ -737,25 +981,27 @@ mod tests {
     #[test]
     fn values_are_written_short_at_nine_digits_and_nine_decimals() {
         let cases = [
-            (0.0, "0"),
-            (-0.0, "0"),
-            (1.0, "1"),
+            (0.0, "0.0"),
+            (-0.0, "0.0"),
+            (1.0, "1.0"),
+            (-3.0, "-3.0"),
             (-2.5, "-2.5"),
             (100.10000000000001, "100.1"),
-            (1180.0, "1180"),
+            (1180.0, "1180.0"),
+            (11800.0, "11800.0"),
             (1_000_000.0, "1e6"),
-            (123_456_789_012.0, "123456789000"),
+            (123_456_789_012.0, "123456789000.0"),
             (1038.8485187245194, "1038.84852"),
             (0.8999999999999129, "0.9"),
             (-0.0018459791720300653, "-0.001845979"),
             (0.000012345678, "1.2346e-5"),
             (0.00000123, "1.23e-6"),
             (0.0123456789, "0.012345679"),
-            (-4.8828150655587105e-37, "0"),
-            (4e-10, "0"),
+            (-4.8828150655587105e-37, "0.0"),
+            (4e-10, "0.0"),
             (6e-10, "1e-9"),
             (0.0999999999999, "0.1"),
-            (9.9999999996, "10"),
+            (9.9999999996, "10.0"),
             (f64::NAN, "NaN"),
             (f64::NEG_INFINITY, "-inf"),
         ];
@@ -772,10 +1018,12 @@ mod tests {
                 let back: f64 = text(v).parse().unwrap_or(f64::NAN);
                 let tol = (0.5e-8 * v.abs()).max(0.5e-9) * (1.0 + 1e-12);
                 assert!((back - v).abs() <= tol, "{v:e} -> {}", text(v));
-                // Shortest: no trailing zero after a point, no redundant exponent form.
+                // Shortest: no trailing zero after a point but a whole number's one, no
+                // redundant exponent form; and always a float literal.
                 let t = text(v);
+                let fraction = t.split_once('.').map(|(_, f)| f);
                 assert!(
-                    !(t.contains('.') && !t.contains('e') && t.ends_with('0')),
+                    t.contains('e') || fraction.is_some_and(|f| f == "0" || !f.ends_with('0')),
                     "{t}"
                 );
             }

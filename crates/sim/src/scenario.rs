@@ -57,6 +57,9 @@ pub struct Scenario {
     /// Time-series logging interval, s (default 0.01). Energy is integrated every step anyway.
     #[serde(default = "default_log_every")]
     pub log_every_s: f64,
+    /// Time-series file format: `"csv.gz"` (default), `"csv"` or `"parquet"`.
+    #[serde(default)]
+    pub log_format: crate::output::SeriesFormat,
     /// Extra mass at the centre of gravity (driver, cargo), kg (default 0, as Table A1).
     #[serde(default)]
     pub payload_kg: f64,
