@@ -51,6 +51,10 @@ pub struct SampleSpec {
     pub seed: u64,
     /// key = [lo, hi]: each key is sampled in [lo, hi).
     pub ranges: toml::Table,
+    /// key = "range key": the key takes the value sampled for that key of `ranges` (values the
+    /// scenario ties together, such as the two ends of a plateau; default none).
+    #[serde(default)]
+    pub tied: toml::Table,
 }
 
 /// How `[sample]` fills its ranges.
@@ -210,9 +214,24 @@ impl SweepSpec {
                         ranges.len()
                     ));
                 }
-                sample_points(s, &ranges)?
+                let mut samples = sample_points(s, &ranges)?;
+                let tied = tied_keys(s, &ranges)?;
+                for sample in &mut samples {
+                    for (key, source) in &tied {
+                        let value = sample.iter().find(|(k, _)| k == source).map(|(_, v)| v);
+                        if let Some(v) = value.cloned() {
+                            sample.push((key.clone(), v));
+                        }
+                    }
+                }
+                samples
             }
         };
+        // The keys the sample sets, tied ones included (every sample sets the same).
+        let sampled: Vec<&String> = samples
+            .first()
+            .map(|s| s.iter().map(|(k, _)| k).collect())
+            .unwrap_or_default();
         let cases: Vec<Vec<(String, toml::Value)>> = if self.case.is_empty() {
             vec![Vec::new()]
         } else {
@@ -233,8 +252,7 @@ impl SweepSpec {
         // A key varied in two sections would be set twice, the later silently winning.
         for (i, case) in cases.iter().enumerate() {
             for (key, _) in case {
-                let clash =
-                    grid.iter().any(|(k, _)| k == key) || ranges.iter().any(|(k, _)| k == key);
+                let clash = grid.iter().any(|(k, _)| k == key) || sampled.contains(&key);
                 if clash {
                     return Err(format!(
                         "case {}: `{key}` is also varied by [grid] or [sample]",
@@ -243,11 +261,8 @@ impl SweepSpec {
                 }
             }
         }
-        if let Some((key, _)) = grid
-            .iter()
-            .find(|(k, _)| ranges.iter().any(|(r, _)| r == k))
-        {
-            return Err(format!("`{key}` is in both [grid] and [sample.ranges]"));
+        if let Some((key, _)) = grid.iter().find(|(k, _)| sampled.contains(&k)) {
+            return Err(format!("`{key}` is in both [grid] and [sample]"));
         }
         let width = total.saturating_sub(1).to_string().len().max(4);
         let mut points = Vec::with_capacity(total);
@@ -278,6 +293,34 @@ impl SweepSpec {
         }
         Ok(points)
     }
+}
+
+/// The `[sample.tied]` keys with the range key each copies; errors name the field.
+fn tied_keys(
+    sample: &SampleSpec,
+    ranges: &[(String, [f64; 2])],
+) -> Result<Vec<(String, String)>, String> {
+    flat(&sample.tied)
+        .into_iter()
+        .map(|(key, source)| {
+            let Some(source) = source.as_str() else {
+                return Err(format!(
+                    "sample.tied.{key} = {source}: give the name of a key of [sample.ranges] in quotes"
+                ));
+            };
+            if ranges.iter().any(|(k, _)| *k == key) {
+                return Err(format!(
+                    "sample.tied.{key}: the key is also in [sample.ranges]; it is either sampled or tied"
+                ));
+            }
+            if !ranges.iter().any(|(k, _)| k == source) {
+                return Err(format!(
+                    "sample.tied.{key} = \"{source}\": not a key of [sample.ranges]"
+                ));
+            }
+            Ok((key, source.to_string()))
+        })
+        .collect()
 }
 
 fn number(v: &toml::Value) -> Option<f64> {
@@ -790,6 +833,44 @@ mod tests {
             ["controller.kind=\"a\"", "friction.mu=0.8"]
         );
         assert_eq!(points[3].label(), "0003 controller.kind=b friction.mu=0.8");
+    }
+
+    #[test]
+    fn a_tied_key_takes_its_range_keys_value() {
+        let head = "scenario = \"s.toml\"\n[sample]\ncount = 4\nseed = 3\nranges.\"reference.points[2][1]\" = [10.0, 20.0]\n";
+        let points = spec(&format!(
+            "{head}tied.\"reference.points[3][1]\" = \"reference.points[2][1]\"\n"
+        ))
+        .unwrap_or_default();
+        assert_eq!(points.len(), 4);
+        for p in &points {
+            let value = |key: &str| {
+                p.values
+                    .iter()
+                    .find(|(k, _)| k == key)
+                    .and_then(|(_, v)| v.as_float())
+            };
+            let v = value("reference.points[2][1]").unwrap_or(f64::NAN);
+            assert!((10.0..20.0).contains(&v), "{p:?}");
+            assert_eq!(value("reference.points[3][1]"), Some(v));
+        }
+        let err = |tail: &str| spec(&format!("{head}{tail}")).err().unwrap_or_default();
+        assert!(
+            err("tied.a = \"b\"\n").contains("sample.tied.a = \"b\": not a key of [sample.ranges]")
+        );
+        assert!(err("tied.a = 1\n").contains("give the name of a key"));
+        assert!(
+            err("tied.\"reference.points[2][1]\" = \"reference.points[2][1]\"\n")
+                .contains("also in [sample.ranges]")
+        );
+        let grid = "[grid]\n\"reference.points[3][1]\" = [1.0]\n";
+        let tied = "tied.\"reference.points[3][1]\" = \"reference.points[2][1]\"\n";
+        assert!(
+            spec(&format!("{head}{tied}{grid}"))
+                .err()
+                .unwrap_or_default()
+                .contains("in both [grid] and [sample]")
+        );
     }
 
     #[test]

@@ -495,6 +495,44 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
     assert_eq!(windows.len(), 4, "{resolved}");
     assert_eq!(windows[3]["end_s"].as_float(), Some(sampled));
     assert_eq!(windows[3]["start_s"].as_float(), Some(1035.0));
+    // Test 1's study: its first run completes, with each plateau's two points at one speed.
+    let spec =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps/paper_unknowns_test1.toml");
+    let out = dir.0.join("test1");
+    ok(&evsim(&[
+        "sweep",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--shard",
+        "0/64",
+        "--quiet",
+    ]));
+    let table = rows(&out.join("sweep.shard-0-of-64.csv"));
+    assert_eq!(table.len(), 2, "{table:?}");
+    assert_eq!(table[1][col_of(&table, "status")], "complete");
+    let resolved: toml::Table =
+        std::fs::read_to_string(out.join("runs/0000/scenario.resolved.toml"))
+            .ok()
+            .and_then(|t| toml::from_str(&t).ok())
+            .unwrap_or_default();
+    let points = resolved["reference"]["points"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let speed = |i: usize| points[i][1].as_float().unwrap_or(f64::NAN);
+    assert!((10.0..20.0).contains(&speed(2)), "{points:?}");
+    assert_eq!(speed(2), speed(3));
+    assert!((18.0..28.0).contains(&speed(4)), "{points:?}");
+    assert_eq!(speed(4), speed(5));
+}
+
+/// The index of column `name` in a table's header row.
+fn col_of(table: &[Vec<String>], name: &str) -> usize {
+    table[0]
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 #[test]
