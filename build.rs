@@ -23,5 +23,9 @@ fn main() {
         println!("cargo:rerun-if-changed={dir}/HEAD");
         println!("cargo:rerun-if-changed={dir}/logs/HEAD");
     }
-    println!("cargo:rerun-if-changed=build.rs");
+    // And when the sources change, so that `-dirty` follows an edit (a folder is checked file
+    // by file).
+    for path in ["build.rs", "src", "crates", "Cargo.toml", "Cargo.lock"] {
+        println!("cargo:rerun-if-changed={path}");
+    }
 }

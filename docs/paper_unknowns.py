@@ -46,7 +46,7 @@ PANELS = [
      "S3's saving against S1-A [%]"),
     ("vehicle_overrides.aero.drag_coefficient", "C_D [-]", "saving",
      "S3's saving against S1-A [%]"),
-    ("friction.windows[3].mu", "μ of the EUDC's low-friction window [-]", "margin",
+    ("friction.windows[4].mu", "μ of the EUDC's low-friction window [-]", "margin",
      "S3 − best other strategy [Wh]"),
 ]
 least = claims.set_index(point)[LEAST]

@@ -33,6 +33,8 @@ pub struct ClaimsReport {
     pub test: &'static str,
     /// The sweep's varied keys but the method or strategy: what makes a point.
     pub keys: Vec<String>,
+    /// The index in `keys` of the key the shares are also given by (`--by`).
+    pub by: Option<usize>,
     /// Every point, in the order of their first run.
     pub points: Vec<Point>,
     /// The table written (CSV; `.parquet` beside it).
@@ -47,6 +49,25 @@ impl ClaimsReport {
             .find_map(|p| p.claims.as_ref().ok())
             .map(|c| c.iter().map(|c| c.claim.clone()).collect())
             .unwrap_or_default()
+    }
+
+    /// The values of the `by` key, numerically sorted when they are numbers.
+    pub fn by_values(&self) -> Vec<&str> {
+        let Some(k) = self.by else {
+            return Vec::new();
+        };
+        let mut values: Vec<&str> = self.points.iter().map(|p| p.values[k].as_str()).collect();
+        let numbers: Option<Vec<f64>> = values.iter().map(|v| v.parse().ok()).collect();
+        if numbers.is_some() {
+            values.sort_by(|a, b| {
+                let (x, y): (f64, f64) = (a.parse().unwrap_or(0.0), b.parse().unwrap_or(0.0));
+                x.total_cmp(&y)
+            });
+        } else {
+            values.sort_unstable();
+        }
+        values.dedup();
+        values
     }
 
     /// For each claim, (points where it holds, points decided), over the points whose value
@@ -71,12 +92,18 @@ impl ClaimsReport {
 /// Decides the claims at every point of the sweep in `dir` (its `sweep.csv`, or its shards'
 /// tables) against `paper`, and writes `dir/claims.csv` and `.parquet`: one row per point with
 /// its values, its runs, 1 or 0 per claim (empty where it cannot be decided) and why not.
-pub fn decide(dir: &Path, paper: &PaperValues) -> Result<ClaimsReport, AppError> {
-    let (header, rows) = read_tables(dir)?;
+/// `by` names a varied key to give the shares by; it is checked before any run is read.
+pub fn decide(dir: &Path, paper: &PaperValues, by: Option<&str>) -> Result<ClaimsReport, AppError> {
     let format = |message: String| AppError::Format {
         path: dir.to_path_buf(),
         message,
     };
+    if !dir.is_dir() {
+        return Err(format(
+            "not a folder: give the sweep's folder (its table and its runs/)".into(),
+        ));
+    }
+    let (header, rows) = read_tables(dir)?;
     let status = header
         .iter()
         .position(|h| h == "status")
@@ -100,6 +127,21 @@ pub fn decide(dir: &Path, paper: &PaperValues) -> Result<ClaimsReport, AppError>
         .filter(|(k, _)| *k != key_column)
         .map(|(_, h)| h.clone())
         .collect();
+    let by = match by {
+        None => None,
+        Some(key) if key == varied[key_column] => {
+            return Err(AppError::Usage(format!(
+                "--by {key}: that is what the claims compare at each point; give one of: {}",
+                keys.join(", ")
+            )));
+        }
+        Some(key) => Some(keys.iter().position(|k| k == key).ok_or_else(|| {
+            AppError::Usage(format!(
+                "--by {key}: not a varied key of the sweep; give one of: {}",
+                keys.join(", ")
+            ))
+        })?),
+    };
     // Points in the order of their first run (the table is sorted by run id).
     let mut groups: Vec<(Vec<String>, Vec<&Vec<String>>)> = Vec::new();
     for row in &rows {
@@ -141,13 +183,24 @@ pub fn decide(dir: &Path, paper: &PaperValues) -> Result<ClaimsReport, AppError>
                     _ => return Ok(point(ids, Err(format!("{key} runs more than once")))),
                 }
             }
-            let claims = claims_at(dir, test, &found, paper)?;
-            Ok(point(ids, Ok(claims)))
+            // A run's files that cannot be read (or disagree) leave its point undecided.
+            let claims = claims_at(dir, test, &found, paper).map_err(|e| e.to_string());
+            Ok(point(ids, claims))
         })
         .collect::<Result<Vec<Point>, AppError>>()?;
+    let mut decided = points.iter().filter_map(|p| p.claims.as_ref().ok());
+    if let Some(first) = decided.next() {
+        let texts = |c: &Vec<Claim>| c.iter().map(|c| c.claim.clone()).collect::<Vec<_>>();
+        if decided.any(|c| texts(c) != texts(first)) {
+            return Err(AppError::Internal(
+                "the points' claims differ in their texts".into(),
+            ));
+        }
+    }
     let report = ClaimsReport {
         test,
         keys,
+        by,
         points,
         table: dir.join("claims.csv"),
     };
@@ -173,11 +226,20 @@ fn claims_at(
         let folder = dir.join("runs").join(id);
         let path = folder.join("summary.json");
         let text = std::fs::read_to_string(&path).map_err(AppError::io(&path))?;
+        let bad = |message: String| AppError::Format {
+            path: path.clone(),
+            message,
+        };
+        let summary: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        if summary["status"] != "complete" {
+            return Err(bad(format!(
+                "the run is {}, not complete",
+                summary["status"]
+            )));
+        }
         let summary: SummaryNumbers =
-            serde_json::from_str(&text).map_err(|e| AppError::Format {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
+            serde_json::from_value(summary).map_err(|e| bad(e.to_string()))?;
         let series = Series::read(&file_in(&folder)?)?;
         runs.push(metrics(
             key,
@@ -219,11 +281,32 @@ fn read_tables(dir: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), AppError> 
             None => header = Some(h),
         }
         for row in r.records() {
-            let row = row.map_err(|e| format(e.to_string()))?;
-            rows.push(row.iter().map(String::from).collect::<Vec<_>>());
+            let row: Vec<String> = row
+                .map_err(|e| format(e.to_string()))?
+                .iter()
+                .map(String::from)
+                .collect();
+            if let Some(first) = rows.first().map(|r: &Vec<String>| &r[0])
+                && *first != row[0]
+            {
+                return Err(format(format!(
+                    "run {} is of sweep {}, the others of {first}: tables of different sweeps (stale shards?)",
+                    row[1], row[0]
+                )));
+            }
+            rows.push(row);
         }
     }
     rows.sort_by(|a: &Vec<String>, b| a[1].cmp(&b[1]));
+    if let Some(twice) = rows.windows(2).find(|w| w[0][1] == w[1][1]) {
+        return Err(AppError::Format {
+            path: dir.to_path_buf(),
+            message: format!(
+                "run {} is in two tables: give each shard's table once",
+                twice[0][1]
+            ),
+        });
+    }
     let header = header.ok_or_else(|| AppError::Format {
         path: dir.to_path_buf(),
         message: "no sweep table".into(),
@@ -261,5 +344,11 @@ fn write_table(report: &ClaimsReport) -> Result<(), AppError> {
             row
         })
         .collect();
-    write_tables(&report.table, &header, &rows).map(drop)
+    write_tables(
+        &report.table,
+        &header,
+        &rows,
+        &["runs", "not decided because"],
+    )
+    .map(drop)
 }

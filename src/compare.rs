@@ -169,7 +169,12 @@ pub fn rows(entries: &[Entry]) -> Vec<Vec<String>> {
 pub fn write(entries: &[Entry], out: &Path) -> Result<PathBuf, AppError> {
     std::fs::create_dir_all(out).map_err(AppError::io(out))?;
     let header: Vec<String> = COLUMNS.map(String::from).to_vec();
-    write_tables(&out.join("compare.csv"), &header, &rows(entries))?;
+    write_tables(
+        &out.join("compare.csv"),
+        &header,
+        &rows(entries),
+        &["run", "name", "status"],
+    )?;
     let labels: Vec<String> = entries.iter().map(|e| e.short.clone()).collect();
     let chart = |title: &str, y_label: &str, value: &dyn Fn(&Entry) -> Option<f64>| BarChart {
         title: title.to_string(),

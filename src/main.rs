@@ -1170,50 +1170,42 @@ fn sweep_claims(dir: &Path, paper: Option<PathBuf>, by: Option<&str>) -> Result<
         None => evsim::builtin_path("scenarios/paper.toml", "--paper FILE")?,
     };
     let paper = evsim::reproduce::PaperValues::load(&paper)?;
-    let r = evsim::claims::decide(dir, &paper)?;
-    let by = match by {
-        None => None,
-        Some(key) => Some(r.keys.iter().position(|k| k == key).ok_or_else(|| {
-            AppError::Usage(format!(
-                "--by {key}: not a varied key of the sweep (those are: {})",
-                r.keys.join(", ")
-            ))
-        })?),
-    };
+    let r = evsim::claims::decide(dir, &paper, by)?;
     let decided = r.points.iter().filter(|p| p.claims.is_ok()).count();
+    let what = if r.test == "test1" {
+        "method"
+    } else {
+        "strategy"
+    };
     println!(
-        "{}: {} points, {decided} with every {} complete",
+        "{}: {} points, {decided} with every {what} complete",
         dir.display(),
         r.points.len(),
-        if r.test == "test1" {
-            "method"
-        } else {
-            "strategy"
-        }
     );
+    if decided == 0 {
+        return Err(AppError::Format {
+            path: r.table,
+            message: format!(
+                "no point of the sweep has every {what} complete, so no claim is decided (the table's `not decided because` says why at each)"
+            ),
+        });
+    }
     let mut columns: Vec<(String, Vec<(usize, usize)>)> = vec![("all".into(), r.shares(None))];
-    if let Some(k) = by {
-        let mut values: Vec<&str> = r.points.iter().map(|p| p.values[k].as_str()).collect();
-        values.sort_unstable();
-        values.dedup();
-        for v in values {
+    if let Some(k) = r.by {
+        for v in r.by_values() {
             columns.push((format!("{}={v}", r.keys[k]), r.shares(Some((k, v)))));
         }
     }
+    let texts = r.claim_texts();
     for (name, shares) in &columns {
-        println!(
-            "
-{name}:"
-        );
-        for (text, (holds, of)) in r.claim_texts().iter().zip(shares) {
+        println!();
+        println!("{name}:");
+        for (text, (holds, of)) in texts.iter().zip(shares) {
             println!("  {holds:>4} of {of:<4} {text}");
         }
     }
-    println!(
-        "
-wrote {} (and .parquet)",
-        r.table.display()
-    );
+    println!();
+    println!("wrote {} (and .parquet)", r.table.display());
     Ok(())
 }
 

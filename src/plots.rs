@@ -597,12 +597,11 @@ fn render(f: &Figure, stem: &Path) -> Result<PathBuf, AppError> {
 /// Columns of one run.
 struct Run<'a> {
     series: &'a Series,
-    path: PathBuf,
 }
 
 impl Run<'_> {
     fn col(&self, name: &str) -> Result<Vec<f64>, AppError> {
-        Ok(self.series.col(name, &self.path)?.to_vec())
+        Ok(self.series.col(name)?.to_vec())
     }
 
     fn curve(&self, label: &str, x: &str, y: &str) -> Result<Curve, AppError> {
@@ -748,21 +747,18 @@ pub fn draw_all(
 ) -> Result<Vec<PathBuf>, AppError> {
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(AppError::io(&dir))?;
-    let run = |test: &str, key: &str| -> Result<Run<'_>, AppError> {
+    let run = |key: &str| -> Result<Run<'_>, AppError> {
         let series = data
             .get(key)
             .ok_or_else(|| AppError::Internal(format!("no data for `{key}`")))?;
-        Ok(Run {
-            series,
-            path: crate::series::file_in(&run_dir(out, test, key))?,
-        })
+        Ok(Run { series })
     };
     let mut pngs = Vec::new();
     if !report.test1.is_empty() {
-        let first = run("test1", METHODS[0].0)?;
+        let first = run(METHODS[0].0)?;
         let mut charts = Vec::from(pattern_and_friction(&first, "reference")?);
         for ((key, label), letter) in METHODS.iter().zip('c'..) {
-            let r = run("test1", key)?;
+            let r = run(key)?;
             let t = r.col("t_s")?;
             let surface = |col: &str| -> Result<Vec<f64>, AppError> {
                 Ok(r.col(col)?.iter().map(|w| w * wheel_radius_m).collect())
@@ -796,8 +792,8 @@ pub fn draw_all(
 
         let mut curves = Vec::new();
         for (key, label) in METHODS {
-            let r = run("test1", key)?;
-            let (x, y) = crate::reproduce::slip_index_in_window(r.series, &r.path, window_s)?;
+            let r = run(key)?;
+            let (x, y) = crate::reproduce::slip_index_in_window(r.series, window_s)?;
             curves.push(Curve {
                 label: label.to_string(),
                 x,
@@ -816,7 +812,7 @@ pub fn draw_all(
             &dir.join("fig8"),
         )?);
 
-        let m4 = run("test1", "m4")?;
+        let m4 = run("m4")?;
         let [k, iod] = ratios_and_flux(&m4, "Method 4", ['b', 'c'])?;
         pngs.push(render(
             &Figure {
@@ -828,7 +824,7 @@ pub fn draw_all(
         )?);
     }
     if !report.test2.is_empty() {
-        let s3 = run("test2", "s3")?;
+        let s3 = run("s3")?;
         pngs.push(render(
             &Figure {
                 title: "Fig. 10 — Test 2: the NEDC and its road friction".into(),
@@ -839,7 +835,7 @@ pub fn draw_all(
         )?);
         let soc = STRATEGIES
             .iter()
-            .map(|(key, label)| run("test2", key).and_then(|r| r.curve(label, "t_s", "soc")))
+            .map(|(key, label)| run(key).and_then(|r| r.curve(label, "t_s", "soc")))
             .collect::<Result<Vec<_>, _>>()?;
         // The seven SOC curves lie within 1.2 % of each other: (c) shows them against S1-A's.
         let gain = soc
@@ -899,10 +895,10 @@ fn full_3d_figure(out: &Path, report: &Report, dir: &Path) -> Result<Option<Path
         for run in r.runs.iter().filter(|run| run.metrics.is_some()) {
             let path = crate::series::file_in(&run_dir(out, &r.variant.folder(&r.test), &run.key))?;
             let series = Series::read(&path)?;
-            let y = series.col("lateral_error_m", &path)?;
+            let y = series.col("lateral_error_m")?;
             curves.push(Curve {
                 label: run.label.clone(),
-                x: series.col("t_s", &path)?.to_vec(),
+                x: series.col("t_s")?.to_vec(),
                 y: y.iter().map(|e| 100.0 * e).collect(),
             });
         }

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use evsim_control::driver::DriverConfig;
+use evsim_sim::output::SeriesFormat;
 use evsim_sim::scenario::ResolvedScenario;
 use serde::{Deserialize, Serialize};
 
@@ -73,8 +74,9 @@ pub struct Provenance {
     pub evsim_version: String,
     /// The git commit evsim was built from ([`GIT_COMMIT`]).
     pub git_commit: String,
-    /// FNV-1a 64 of the resolved scenario's text and the files' hashes: equal inputs give
-    /// equal values (absent if the scenario did not load).
+    /// FNV-1a 64 of the resolved scenario's text (its `log_format` left out: the format of the
+    /// output is not an input) and the files' hashes: equal inputs give equal values (absent if
+    /// the scenario did not load).
     pub inputs_fnv1a64: Option<String>,
 }
 
@@ -97,7 +99,13 @@ impl Provenance {
                     path,
                 });
             }
-            let mut all = text.to_string();
+            let mut all = if r.scenario.log_format == SeriesFormat::default() {
+                text.to_string()
+            } else {
+                let mut as_default = r.clone();
+                as_default.scenario.log_format = SeriesFormat::default();
+                resolved_toml(&as_default)?
+            };
             for f in &files {
                 all.push_str(&format!("\n{} {}", f.role, f.fnv1a64));
             }

@@ -223,11 +223,14 @@ pub struct SummaryNumbers {
     pub max_joint_error_m: f64,
     /// Wall time, s.
     pub wall_time_s: f64,
+    /// Simulated time, s (the time series must end there).
+    pub duration_s: f64,
 }
 
 impl From<&evsim_sim::output::Summary> for SummaryNumbers {
     fn from(s: &evsim_sim::output::Summary) -> Self {
         Self {
+            duration_s: s.duration_s,
             energy_wh: s.energy_wh,
             distance_m: s.distance_m,
             rms_speed_error_mps: s.rms_speed_error_mps,
@@ -518,10 +521,7 @@ fn variant_reports(
                     None,
                 )?);
                 let max_abs = |col: &str| -> Result<f64, AppError> {
-                    Ok(series
-                        .col(col, &path)?
-                        .iter()
-                        .fold(0.0_f64, |m, v| m.max(v.abs())))
+                    Ok(series.col(col)?.iter().fold(0.0_f64, |m, v| m.max(v.abs())))
                 };
                 let heading = max_abs("heading_error_rad")?;
                 run.max_lateral_error_m = Some(max_abs("lateral_error_m")?);
@@ -579,11 +579,23 @@ pub fn metrics(
     paper_energy_wh: Option<f64>,
 ) -> Result<RunMetrics, AppError> {
     let path = series.path();
+    // A time series cut short (or replaced) would decide the claims on part of the run.
+    let last_t = series.col("t_s")?.last().copied().unwrap_or(f64::NAN);
+    let ends_at_the_end = (last_t - s.duration_s).abs() <= 1e-6 * s.duration_s.max(1.0);
+    if !ends_at_the_end {
+        return Err(AppError::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "ends at t = {last_t} s, but the run's summary says it lasted {} s: the time series is incomplete",
+                s.duration_s
+            ),
+        });
+    }
     let (mut slip_index_mean, mut slip_index_max, mut front_slip_max, mut rear_slip_max) =
         (None, None, None, None);
     if let Some(w) = window {
-        let (_, index) = slip_index_in_window(series, path, w)?;
-        let t = series.col("t_s", path)?;
+        let (_, index) = slip_index_in_window(series, w)?;
+        let t = series.col("t_s")?;
         let in_window = |i: &usize| t[*i] >= w[0] && t[*i] <= w[1];
         let max_of = |col: &[f64]| {
             (0..t.len())
@@ -594,10 +606,9 @@ pub fn metrics(
         if !index.is_empty() {
             slip_index_mean = Some(index.iter().sum::<f64>() / index.len() as f64);
             slip_index_max = Some(index.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-            front_slip_max = Some(
-                max_of(series.col("lambda1", path)?).max(max_of(series.col("lambda2", path)?)),
-            );
-            rear_slip_max = Some(max_of(series.col("lambda3", path)?));
+            front_slip_max =
+                Some(max_of(series.col("lambda1")?).max(max_of(series.col("lambda2")?)));
+            rear_slip_max = Some(max_of(series.col("lambda3")?));
         }
     }
     Ok(RunMetrics {
@@ -633,9 +644,9 @@ fn get<'a>(runs: &'a [RunMetrics], key: &str) -> Result<&'a RunMetrics, AppError
 
 /// Logged samples of the window at which the body moves at least
 /// [`SLIP_STATS_MIN_SPEED_MPS`] (below it the slip ratio (6) is dominated by ε).
-fn window_samples(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<usize>, AppError> {
-    let t = s.col("t_s", path)?;
-    let v = s.col("vx_mps", path)?;
+fn window_samples(s: &Series, [t0, t1]: [f64; 2]) -> Result<Vec<usize>, AppError> {
+    let t = s.col("t_s")?;
+    let v = s.col("vx_mps")?;
     Ok((0..t.len())
         .filter(|i| t[*i] >= t0 && t[*i] <= t1 && v[*i].abs() >= SLIP_STATS_MIN_SPEED_MPS)
         .collect())
@@ -645,21 +656,20 @@ fn window_samples(s: &Series, path: &Path, [t0, t1]: [f64; 2]) -> Result<Vec<usi
 /// [`window_samples`]: (times, index). The report's metrics and Fig. 8 both use it.
 pub fn slip_index_in_window(
     s: &Series,
-    path: &Path,
     window: [f64; 2],
 ) -> Result<(Vec<f64>, Vec<f64>), AppError> {
-    let t = s.col("t_s", path)?;
+    let t = s.col("t_s")?;
     let lambdas: Vec<&[f64]> = (1..)
-        .map_while(|i| s.col(&format!("lambda{i}"), path).ok())
+        .map_while(|i| s.col(&format!("lambda{i}")).ok())
         .collect();
     if lambdas.is_empty() {
         return Err(AppError::Format {
-            path: path.to_path_buf(),
+            path: s.path().to_path_buf(),
             message: "no column `lambda1`".into(),
         });
     }
     let n = lambdas.len() as f64;
-    Ok(window_samples(s, path, window)?
+    Ok(window_samples(s, window)?
         .into_iter()
         .map(|i| (t[i], lambdas.iter().map(|l| l[i]).sum::<f64>() / n))
         .unzip())
@@ -723,7 +733,7 @@ fn test1_claims(
         let s = data
             .get(k)
             .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
-        slip_index_in_window(s, s.path(), window).map(|(_, index)| index)
+        slip_index_in_window(s, window).map(|(_, index)| index)
     };
     let (s1, s2, s3, s4) = (series("m1")?, series("m2")?, series("m3")?, series("m4")?);
     let n = s1.len().min(s2.len()).min(s3.len()).min(s4.len());
@@ -824,7 +834,7 @@ fn test2_claims(
         let s = data
             .get(k)
             .ok_or_else(|| AppError::Internal(format!("series `{k}` missing")))?;
-        Ok(s.col("soc", s.path())?.to_vec())
+        Ok(s.col("soc")?.to_vec())
     };
     let s3_soc = soc("s3")?;
     let mut on_top = 0;

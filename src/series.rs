@@ -28,7 +28,8 @@ pub fn text_of(path: &Path) -> Result<String, AppError> {
     let mut file = std::fs::File::open(path).map_err(AppError::io(path))?;
     let mut text = String::new();
     let read = if SeriesFormat::of_path(path) == Some(SeriesFormat::CsvGz) {
-        flate2::read::GzDecoder::new(file).read_to_string(&mut text)
+        // Every member: a file recompressed by bgzip or pigz, or concatenated, has several.
+        flate2::read::MultiGzDecoder::new(file).read_to_string(&mut text)
     } else {
         file.read_to_string(&mut text)
     };
@@ -108,8 +109,9 @@ impl Series {
                     .filter(|a| a.null_count() == 0)
                     .ok_or_else(|| {
                         format(format!(
-                            "column `{name}` is {}, not Float64 without nulls",
-                            array.data_type()
+                            "column `{name}` must be Float64 without nulls; it is {} with {} nulls",
+                            array.data_type(),
+                            array.null_count()
                         ))
                     })?;
                 col.extend_from_slice(values.values());
@@ -128,13 +130,13 @@ impl Series {
     }
 
     /// The column `name`, or an error naming the file.
-    pub fn col(&self, name: &str, path: &Path) -> Result<&[f64], AppError> {
+    pub fn col(&self, name: &str) -> Result<&[f64], AppError> {
         self.names
             .iter()
             .position(|n| n == name)
             .map(|i| self.columns[i].as_slice())
             .ok_or_else(|| AppError::Format {
-                path: path.to_path_buf(),
+                path: self.path.clone(),
                 message: format!("no column `{name}`"),
             })
     }

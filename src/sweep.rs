@@ -492,12 +492,10 @@ pub fn sweep(spec_file: &Path, out: &Path, opts: &SweepOptions) -> Result<SweepR
         .iter()
         .zip(&selected)
         .map(|(s, p)| match Scenario::load(&s.scenario, &s.overrides) {
-            Err(SimError::Override { assignment, reason }) if reason.contains("unknown field") => {
-                Err(AppError::Format {
-                    path: spec_file.to_path_buf(),
-                    message: format!("run {}: {assignment}: {reason}", p.id),
-                })
-            }
+            Err(SimError::OverrideKey { assignment, reason }) => Err(AppError::Format {
+                path: spec_file.to_path_buf(),
+                message: format!("run {}: {assignment}: {reason}", p.id),
+            }),
             r => Ok(r.ok()),
         })
         .collect::<Result<_, _>>()?;
@@ -527,7 +525,7 @@ pub fn sweep(spec_file: &Path, out: &Path, opts: &SweepOptions) -> Result<SweepR
     // The table says what every run of the shard is now, also after an interruption.
     let table = out.join(opts.shard.table_name());
     let (header, rows, incomplete) = self::table(&sweep_id, &keys, &selected, &specs);
-    write_tables(&table, &header, &rows)?;
+    write_tables(&table, &header, &rows, &TEXT_COLUMNS)?;
     results?;
     Ok(SweepReport {
         selected: specs.len(),
@@ -651,23 +649,17 @@ pub fn wh_per_km(summary: &serde_json::Value) -> Option<f64> {
     }
 }
 
-/// Columns that stay text in the Parquet table even when their cells look like numbers.
-const TEXT_COLUMNS: [&str; 6] = [
-    "sweep_id",
-    "run_id",
-    "status",
-    "error",
-    "runs",
-    "not decided because",
-];
+/// The sweep table's columns that stay text in Parquet even when their cells look like numbers.
+pub const TEXT_COLUMNS: [&str; 4] = ["sweep_id", "run_id", "status", "error"];
 
 /// Writes a table as `csv` and as Parquet beside it (same stem, `.parquet`); returns the
 /// Parquet path. In the Parquet file a column is Float64 (empty cells null) when every cell
-/// is a number, else text.
+/// is a number and its name is not one of `text`, else text.
 pub fn write_tables(
     csv: &Path,
     header: &[String],
     rows: &[Vec<String>],
+    text: &[&str],
 ) -> Result<PathBuf, AppError> {
     let csv_err = |e: csv::Error| AppError::Io {
         path: csv.to_path_buf(),
@@ -680,11 +672,16 @@ pub fn write_tables(
     }
     w.flush().map_err(AppError::io(csv))?;
     let parquet = csv.with_extension("parquet");
-    write_parquet(&parquet, header, rows)?;
+    write_parquet(&parquet, header, rows, text)?;
     Ok(parquet)
 }
 
-fn write_parquet(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<(), AppError> {
+fn write_parquet(
+    path: &Path,
+    header: &[String],
+    rows: &[Vec<String>],
+    text: &[&str],
+) -> Result<(), AppError> {
     use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray};
     use arrow_schema::{DataType, Field, Schema};
     use std::sync::Arc;
@@ -695,7 +692,7 @@ fn write_parquet(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result
             rows.iter()
                 .map(move |r| r.get(j).map_or("", String::as_str))
         };
-        let numeric = !TEXT_COLUMNS.contains(&name.as_str())
+        let numeric = !text.contains(&name.as_str())
             && cells().all(|c| c.is_empty() || c.parse::<f64>().is_ok());
         if numeric {
             fields.push(Field::new(name, DataType::Float64, true));
@@ -806,7 +803,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, AppError> {
         .values()
         .map(|(_, r)| r.iter().map(String::from).collect())
         .collect();
-    write_tables(out, &header, &rows)?;
+    write_tables(out, &header, &rows, &TEXT_COLUMNS)?;
     Ok(rows.len())
 }
 
@@ -837,9 +834,9 @@ mod tests {
 
     #[test]
     fn a_tied_key_takes_its_range_keys_value() {
-        let head = "scenario = \"s.toml\"\n[sample]\ncount = 4\nseed = 3\nranges.\"reference.points[2][1]\" = [10.0, 20.0]\n";
+        let head = "scenario = \"s.toml\"\n[sample]\ncount = 4\nseed = 3\nranges.\"reference.points[3][2]\" = [10.0, 20.0]\n";
         let points = spec(&format!(
-            "{head}tied.\"reference.points[3][1]\" = \"reference.points[2][1]\"\n"
+            "{head}tied.\"reference.points[4][2]\" = \"reference.points[3][2]\"\n"
         ))
         .unwrap_or_default();
         assert_eq!(points.len(), 4);
@@ -850,9 +847,9 @@ mod tests {
                     .find(|(k, _)| k == key)
                     .and_then(|(_, v)| v.as_float())
             };
-            let v = value("reference.points[2][1]").unwrap_or(f64::NAN);
+            let v = value("reference.points[3][2]").unwrap_or(f64::NAN);
             assert!((10.0..20.0).contains(&v), "{p:?}");
-            assert_eq!(value("reference.points[3][1]"), Some(v));
+            assert_eq!(value("reference.points[4][2]"), Some(v));
         }
         let err = |tail: &str| spec(&format!("{head}{tail}")).err().unwrap_or_default();
         assert!(
@@ -860,11 +857,11 @@ mod tests {
         );
         assert!(err("tied.a = 1\n").contains("give the name of a key"));
         assert!(
-            err("tied.\"reference.points[2][1]\" = \"reference.points[2][1]\"\n")
+            err("tied.\"reference.points[3][2]\" = \"reference.points[3][2]\"\n")
                 .contains("also in [sample.ranges]")
         );
-        let grid = "[grid]\n\"reference.points[3][1]\" = [1.0]\n";
-        let tied = "tied.\"reference.points[3][1]\" = \"reference.points[2][1]\"\n";
+        let grid = "[grid]\n\"reference.points[4][2]\" = [1.0]\n";
+        let tied = "tied.\"reference.points[4][2]\" = \"reference.points[3][2]\"\n";
         assert!(
             spec(&format!("{head}{tied}{grid}"))
                 .err()

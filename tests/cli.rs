@@ -310,16 +310,15 @@ fn every_time_series_format_holds_the_same_run() {
     // 9 decimals.
     let read = |d: &Path| {
         let path = evsim::series::file_in(d).unwrap_or_else(|e| panic!("{e}"));
-        let series = evsim::series::Series::read(&path).unwrap_or_else(|e| panic!("{e}"));
-        (path, series)
+        evsim::series::Series::read(&path).unwrap_or_else(|e| panic!("{e}"))
     };
-    let ((cp, c), (pp, p)) = (read(&csv), read(&parquet));
+    let (c, p) = (read(&csv), read(&parquet));
     let header = text.lines().next().unwrap_or_default();
     assert!(header.split(',').count() > 30);
     for name in header.split(',') {
         let (a, b) = (
-            c.col(name, &cp).unwrap_or_else(|e| panic!("{e}")),
-            p.col(name, &pp).unwrap_or_else(|e| panic!("{e}")),
+            c.col(name).unwrap_or_else(|e| panic!("{e}")),
+            p.col(name).unwrap_or_else(|e| panic!("{e}")),
         );
         assert_eq!(a.len(), 1201, "{name}");
         assert_eq!(a.len(), b.len(), "{name}");

@@ -306,6 +306,16 @@ fn bad_specs_and_arguments_give_one_line() {
             "nonsense.key",
         ),
         (
+            // The smoke scenario has no friction windows to index.
+            spec(
+                &dir.0,
+                "badindex.toml",
+                "[grid]\n\"friction.windows[1].mu\" = [0.1, 0.2]\n",
+            ),
+            vec![],
+            "`friction.windows` does not exist",
+        ),
+        (
             spec(&dir.0, "ok.toml", GRID),
             vec!["--shard", "3/3"],
             "0 <= K < N",
@@ -479,7 +489,7 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
             .position(|h| h == name)
             .unwrap_or(usize::MAX)
     };
-    let sampled: f64 = table[1][col("friction.windows[3].end_s")]
+    let sampled: f64 = table[1][col("friction.windows[4].end_s")]
         .parse()
         .unwrap_or(f64::NAN);
     assert!((1042.5..=1065.0).contains(&sampled), "{table:?}");
@@ -564,6 +574,12 @@ fn sweep_claims_decide_each_point_as_reproduce_does() {
         printed.contains("2 points, 1 with every method complete"),
         "{printed}"
     );
+    // What the claims compare is no key to group by; a table file is not the sweep's folder.
+    let by_method = evsim(&["sweep", "claims", s(&out), "--by", "controller.method"]);
+    assert_eq!(by_method.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&by_method.stderr).contains("what the claims compare"));
+    let file = evsim(&["sweep", "claims", s(&out.join("sweep.csv"))]);
+    assert!(String::from_utf8_lossy(&file.stderr).contains("give the sweep's folder"));
     let reproduced = dir.0.join("reproduced");
     ok(&evsim(&[
         "reproduce",

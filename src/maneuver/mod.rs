@@ -288,14 +288,13 @@ struct Ctx {
 /// A finished run.
 struct RunData {
     series: Series,
-    csv: PathBuf,
     /// Why it left physics, if it did (rollover, runaway wheel): the summary says more.
     stop_reason: Option<String>,
 }
 
 impl RunData {
     fn col(&self, name: &str) -> Result<&[f64], AppError> {
-        self.series.col(name, &self.csv)
+        self.series.col(name)
     }
 
     /// The mean road-wheel angle of the steered wheels at each sample, rad.
@@ -463,8 +462,7 @@ impl Ctx {
             self.maneuver.name(),
             stop_reason.as_deref().unwrap_or("complete")
         );
-        let csv = crate::series::file_in(&dir)?;
-        let series = Series::read(&csv)?;
+        let series = Series::read(&crate::series::file_in(&dir)?)?;
         self.runs.push(json!({
             "folder": sub.unwrap_or("."),
             "status": if stop_reason.is_some() { "diverged" } else { "complete" },
@@ -472,7 +470,6 @@ impl Ctx {
         }));
         Ok(RunData {
             series,
-            csv,
             stop_reason,
         })
     }
@@ -513,7 +510,7 @@ impl Ctx {
 
 /// Top-level scenario keys (a `--set` of any other key without a dot is a mistyped manoeuvre
 /// parameter).
-const SCENARIO_KEYS: [&str; 19] = [
+const SCENARIO_KEYS: [&str; 20] = [
     "name",
     "vehicle",
     "params",
@@ -522,6 +519,7 @@ const SCENARIO_KEYS: [&str; 19] = [
     "control_period_s",
     "duration_s",
     "log_every_s",
+    "log_format",
     "payload_kg",
     "initial_speed_mps",
     "reference",
@@ -1481,4 +1479,28 @@ fn tip_over(ctx: &mut Ctx) -> Result<Value, AppError> {
         "max_ay_mps2": ay_max,
         "steer_rate_radps": rate,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SCENARIO_KEYS;
+
+    #[test]
+    fn the_scenario_keys_are_the_scenario_files_fields() {
+        // serde names every field it expects when it meets one it does not know.
+        let err = match toml::from_str::<evsim_sim::Scenario>("zzz_not_a_field = 1") {
+            Err(e) => e.to_string(),
+            Ok(_) => String::new(),
+        };
+        let (_, expected) = err.split_once("expected one of").unwrap_or_default();
+        let mut fields: Vec<&str> = expected
+            .split(',')
+            .map(|f| f.trim().trim_matches('`'))
+            .filter(|f| !f.is_empty())
+            .collect();
+        let mut keys = SCENARIO_KEYS.to_vec();
+        fields.sort_unstable();
+        keys.sort_unstable();
+        assert_eq!(fields, keys, "{err}");
+    }
 }

@@ -11,9 +11,18 @@ pub enum SimError {
     /// malformed, or holds a value that is not usable: the shared file-level error.
     #[error(transparent)]
     File(#[from] VehicleError),
-    /// A `--set key=value` override cannot be applied.
+    /// A `--set key=value` override sets a value that is not valid.
     #[error("--set {assignment}: {reason}")]
     Override {
+        /// The assignment as given.
+        assignment: String,
+        /// Why it fails.
+        reason: String,
+    },
+    /// A `--set key=value` override names a key the scenario does not have (an unknown field,
+    /// an index past a list's end, a part that is not a table or a list).
+    #[error("--set {assignment}: {reason}")]
+    OverrideKey {
         /// The assignment as given.
         assignment: String,
         /// Why it fails.

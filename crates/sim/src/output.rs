@@ -526,24 +526,15 @@ pub struct TimeSeriesWriter {
 }
 
 impl TimeSeriesWriter {
-    /// Creates `dir`'s time-series file in `format` and writes the header of `sim`'s columns;
-    /// the files of the other formats left in `dir` by an earlier run are removed. It is
-    /// written as its name + `.partial` and renamed by [`TimeSeriesWriter::finish`], so a
-    /// run that was killed never leaves a file that looks finished.
+    /// Creates `dir`'s time-series file in `format` and writes the header of `sim`'s columns.
+    /// It is written as its name + `.partial` and renamed by [`TimeSeriesWriter::finish`], so
+    /// a run that was killed never leaves a file that looks finished.
     pub fn create(
         dir: &Path,
         format: SeriesFormat,
         sim: &Simulation,
         every_steps: u64,
     ) -> Result<Self, SimError> {
-        for stale in SeriesFormat::ALL.map(|f| dir.join(f.file_name())) {
-            match std::fs::remove_file(&stale) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(SimError::write(stale, e));
-                }
-                _ => {}
-            }
-        }
         let path = dir.join(format.file_name());
         let partial = partial_name(&path);
         let file =
@@ -583,11 +574,6 @@ impl TimeSeriesWriter {
             field: String::with_capacity(32),
             scratch: String::with_capacity(32),
         })
-    }
-
-    /// The file it writes (once finished).
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     /// Writes a row if the simulation is at a logging instant (always at step 0), or has just

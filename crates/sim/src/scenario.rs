@@ -639,6 +639,10 @@ impl Scenario {
                     assignment: assignment.clone(),
                     reason,
                 };
+                let blame_key = |reason: String| SimError::OverrideKey {
+                    assignment: assignment.clone(),
+                    reason,
+                };
                 replace_controller_rule(&mut table, assignment);
                 if let Some(param) = vehicle_override(assignment) {
                     // `vehicle_overrides.KEY=VALUE`: one more override of the parameter file.
@@ -646,14 +650,22 @@ impl Scenario {
                         .entry("vehicle_overrides")
                         .or_insert_with(|| toml::Value::Array(Vec::new()))
                         .as_array_mut()
-                        .ok_or_else(|| blame("`vehicle_overrides` is not a list".into()))?;
+                        .ok_or_else(|| blame_key("`vehicle_overrides` is not a list".into()))?;
                     list.push(toml::Value::String(param));
                 } else {
-                    evsim_vehicle::apply_toml_override(&mut table, assignment).map_err(blame)?;
+                    evsim_vehicle::apply_toml_override(&mut table, assignment)
+                        .map_err(blame_key)?;
                 }
-                scenario = toml::Value::Table(table.clone())
-                    .try_into()
-                    .map_err(|e: toml::de::Error| blame(e.message().replace('\n', " ")))?;
+                scenario = toml::Value::Table(table.clone()).try_into().map_err(
+                    |e: toml::de::Error| {
+                        let reason = e.message().replace('\n', " ");
+                        if reason.contains("unknown field") {
+                            blame_key(reason)
+                        } else {
+                            blame(reason)
+                        }
+                    },
+                )?;
             }
         }
         scenario.resolve(file).map_err(|e| {

@@ -14,9 +14,9 @@ pub fn override_setting<'a>(overrides: &'a [String], field: &str) -> Option<&'a 
 }
 
 /// Sets `a.b.c = value` in a TOML table; `value` is read as TOML, or as a string if it is not.
-/// A part may index an existing list element, `friction.windows[0].mu = 0.05` (from 0; an
-/// index past the end is refused, not appended). Returns the reason when the assignment cannot
-/// be applied.
+/// A part may index an existing list element from 1, as evsim's messages number them
+/// (`friction.windows[1].mu = 0.05` is the first window's; an index past the end is refused,
+/// not appended). Returns the reason when the assignment cannot be applied.
 pub fn apply_toml_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
     let (key, raw) = assignment
         .split_once('=')
@@ -52,9 +52,12 @@ pub fn apply_toml_override(table: &mut toml::Table, assignment: &str) -> Result<
                 .as_array_mut()
                 .ok_or_else(|| format!("`{path}` is not a list"))?;
             let len = list.len();
-            slot = list.get_mut(i).ok_or_else(|| {
-                format!("`{path}` has {len} elements (indices from 0), so [{i}] is not one")
-            })?;
+            slot = i
+                .checked_sub(1)
+                .and_then(|k| list.get_mut(k))
+                .ok_or_else(|| {
+                    format!("`{path}` has {len} elements, [1] to [{len}]: [{i}] is not one")
+                })?;
             path.push_str(&format!("[{i}]"));
             if last && k + 1 == indices.len() {
                 *slot = value;
@@ -142,11 +145,12 @@ mod tests {
             Ok(t) => t,
             Err(e) => panic!("{e}"),
         };
+        // Indices from 1, as evsim's messages number list elements.
         for a in [
-            "w[1].mu = 0.05",
-            "w[0].end_s = 63",
-            "m[0][1] = 7",
-            "m[1] = [4, 5]",
+            "w[2].mu = 0.05",
+            "w[1].end_s = 63",
+            "m[1][2] = 7",
+            "m[2] = [4, 5]",
         ] {
             if let Err(e) = apply_toml_override(&mut t, a) {
                 panic!("{a}: {e}");
@@ -163,14 +167,21 @@ mod tests {
                 .unwrap_or_default()
         };
         assert!(
-            err("w[2].mu = 1").contains("`w` has 2 elements"),
+            err("w[3].mu = 1").contains("`w` has 2 elements, [1] to [2]: [3] is not one"),
             "{}",
-            err("w[2].mu = 1")
+            err("w[3].mu = 1")
         );
-        assert!(err("x[0] = 1").contains("`x` does not exist"));
-        assert!(err("w[0].mu[0] = 1").contains("`w[0].mu` is not a list"));
-        assert!(err("m[0][0].a = 1").contains("`m[0][0]` is not a table"));
-        for bad in ["w[a].mu = 1", "w[0.mu = 1", "w[0]x.mu = 1", "w]0[.mu = 1"] {
+        assert!(err("w[0].mu = 1").contains("[0] is not one"));
+        assert!(err("x[1] = 1").contains("`x` does not exist"));
+        assert!(err("w[1].mu[1] = 1").contains("`w[1].mu` is not a list"));
+        assert!(err("m[1][1].a = 1").contains("`m[1][1]` is not a table"));
+        for bad in [
+            "w[a].mu = 1",
+            "w[1.mu = 1",
+            "w[1]x.mu = 1",
+            "w]1[.mu = 1",
+            "w[-1].mu = 1",
+        ] {
             assert!(
                 err(bad).contains("is not a name or a name[index]"),
                 "{bad}: {}",
