@@ -177,17 +177,17 @@ pub fn decide(dir: &Path, paper: &PaperValues, by: Option<&str>) -> Result<Claim
                     [one] => {
                         ids.push(one[1].clone());
                         let why = format!("run {} ({key}) is {}", one[1], one[status]);
-                        return Ok(point(ids, Err(why)));
+                        return point(ids, Err(why));
                     }
-                    [] => return Ok(point(ids, Err(format!("no run of {key}")))),
-                    _ => return Ok(point(ids, Err(format!("{key} runs more than once")))),
+                    [] => return point(ids, Err(format!("no run of {key}"))),
+                    _ => return point(ids, Err(format!("{key} runs more than once"))),
                 }
             }
             // A run's files that cannot be read (or disagree) leave its point undecided.
             let claims = claims_at(dir, test, &found, paper).map_err(|e| e.to_string());
-            Ok(point(ids, claims))
+            point(ids, claims)
         })
-        .collect::<Result<Vec<Point>, AppError>>()?;
+        .collect::<Vec<Point>>();
     let mut decided = points.iter().filter_map(|p| p.claims.as_ref().ok());
     if let Some(first) = decided.next() {
         let texts = |c: &Vec<Claim>| c.iter().map(|c| c.claim.clone()).collect::<Vec<_>>();
