@@ -13,7 +13,7 @@ use crate::reproduce::{
     Claim, METHODS, PaperValues, RunMetrics, STRATEGIES, SummaryNumbers, metrics, test_claims,
 };
 use crate::series::{Series, file_in};
-use crate::sweep::{tables_in, write_tables};
+use crate::sweep::{read_tables, write_tables};
 
 /// The claims at one point of a sweep.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,7 +103,7 @@ pub fn decide(dir: &Path, paper: &PaperValues, by: Option<&str>) -> Result<Claim
             "not a folder: give the sweep's folder (its table and its runs/)".into(),
         ));
     }
-    let (header, rows) = read_tables(dir)?;
+    let (header, rows) = read_tables(&[dir.to_path_buf()])?;
     let status = header
         .iter()
         .position(|h| h == "status")
@@ -252,66 +252,6 @@ fn claims_at(
         data.insert(key.to_string(), series);
     }
     test_claims(test, &runs, &data, paper)
-}
-
-/// The rows of the sweep's table in `dir` (its shards' tables joined), with their header.
-fn read_tables(dir: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), AppError> {
-    let mut header: Option<Vec<String>> = None;
-    let mut rows = Vec::new();
-    for table in tables_in(dir)? {
-        let format = |message: String| AppError::Format {
-            path: table.clone(),
-            message,
-        };
-        let mut r = csv::Reader::from_path(&table).map_err(|e| format(e.to_string()))?;
-        let h: Vec<String> = r
-            .headers()
-            .map_err(|e| format(e.to_string()))?
-            .iter()
-            .map(String::from)
-            .collect();
-        if h.get(1).map(String::as_str) != Some("run_id") {
-            return Err(format("not a sweep table (no run_id column)".into()));
-        }
-        match &header {
-            Some(first) if *first != h => {
-                return Err(format("its columns differ from the other tables'".into()));
-            }
-            Some(_) => {}
-            None => header = Some(h),
-        }
-        for row in r.records() {
-            let row: Vec<String> = row
-                .map_err(|e| format(e.to_string()))?
-                .iter()
-                .map(String::from)
-                .collect();
-            if let Some(first) = rows.first().map(|r: &Vec<String>| &r[0])
-                && *first != row[0]
-            {
-                return Err(format(format!(
-                    "run {} is of sweep {}, the others of {first}: tables of different sweeps (stale shards?)",
-                    row[1], row[0]
-                )));
-            }
-            rows.push(row);
-        }
-    }
-    rows.sort_by(|a: &Vec<String>, b| a[1].cmp(&b[1]));
-    if let Some(twice) = rows.windows(2).find(|w| w[0][1] == w[1][1]) {
-        return Err(AppError::Format {
-            path: dir.to_path_buf(),
-            message: format!(
-                "run {} is in two tables: give each shard's table once",
-                twice[0][1]
-            ),
-        });
-    }
-    let header = header.ok_or_else(|| AppError::Format {
-        path: dir.to_path_buf(),
-        message: "no sweep table".into(),
-    })?;
-    Ok((header, rows))
 }
 
 /// `claims.csv` and `.parquet`.

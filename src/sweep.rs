@@ -716,7 +716,7 @@ fn write_parquet(
 }
 
 /// The tables `input` names: a CSV file, or a folder's shard tables (else its `sweep.csv`).
-pub(crate) fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
+fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
     if !input.is_dir() {
         return Ok(vec![input.to_path_buf()]);
     }
@@ -741,6 +741,15 @@ pub(crate) fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
 /// `OUT` (CSV) and its `.parquet` sibling; refuses tables of different sweeps and a run in two
 /// tables. Returns the number of runs.
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, AppError> {
+    let (header, rows) = read_tables(inputs)?;
+    write_tables(out, &header, &rows, &TEXT_COLUMNS)?;
+    Ok(rows.len())
+}
+
+/// The rows of the sweep tables `inputs` names (CSV files, or folders' shard tables, else
+/// their `sweep.csv`), sorted by run id, with their header; refuses tables of different sweeps
+/// and a run in two tables.
+pub(crate) fn read_tables(inputs: &[PathBuf]) -> Result<(Vec<String>, Vec<Vec<String>>), AppError> {
     let mut header: Option<(PathBuf, csv::StringRecord)> = None;
     let mut rows: BTreeMap<String, (PathBuf, csv::StringRecord)> = BTreeMap::new();
     let mut id: Option<String> = None;
@@ -780,7 +789,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, AppError> {
             match &id {
                 Some(first) if first != sid => {
                     return Err(format(format!(
-                        "run {run} is of sweep {sid}, the first table's of {first}: not the same sweep spec"
+                        "run {run} is of sweep {sid}, the first table's of {first}: not the same sweep spec (stale shards?)"
                     )));
                 }
                 Some(_) => {}
@@ -796,15 +805,14 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<usize, AppError> {
         }
     }
     let Some((_, header)) = header else {
-        return Err(AppError::Usage("sweep merge: no tables given".into()));
+        return Err(AppError::Usage("no sweep tables given".into()));
     };
-    let header: Vec<String> = header.iter().map(String::from).collect();
-    let rows: Vec<Vec<String>> = rows
+    let header = header.iter().map(String::from).collect();
+    let rows = rows
         .values()
         .map(|(_, r)| r.iter().map(String::from).collect())
         .collect();
-    write_tables(out, &header, &rows, &TEXT_COLUMNS)?;
-    Ok(rows.len())
+    Ok((header, rows))
 }
 
 #[cfg(test)]
