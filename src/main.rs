@@ -146,9 +146,8 @@ enum Command {
         /// DIR/test2_catch_up), and decide the claims again.
         #[arg(long)]
         equal_distance: bool,
-        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
-        #[arg(long, value_name = "FORMAT")]
-        format: Option<SeriesFormat>,
+        #[command(flatten)]
+        format: FormatArg,
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
@@ -197,9 +196,8 @@ enum Command {
         /// (`--set friction.mu=0.5`).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
-        #[arg(long, value_name = "FORMAT")]
-        format: Option<SeriesFormat>,
+        #[command(flatten)]
+        format: FormatArg,
         /// Print the metrics as JSON.
         #[arg(long)]
         json: bool,
@@ -228,9 +226,8 @@ enum Command {
         /// Slurm job array (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT).
         #[arg(long)]
         shard: Option<String>,
-        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
-        #[arg(long, value_name = "FORMAT")]
-        format: Option<SeriesFormat>,
+        #[command(flatten)]
+        format: FormatArg,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -260,9 +257,8 @@ enum Command {
         /// Override a scenario value, e.g. `--set controller.kind=coast` (TOML value syntax).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
-        /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
-        #[arg(long, value_name = "FORMAT")]
-        format: Option<SeriesFormat>,
+        #[command(flatten)]
+        format: FormatArg,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -296,6 +292,21 @@ enum SweepAction {
         #[arg(long, value_name = "KEY")]
         by: Option<String>,
     },
+}
+
+/// `--format`, of every command that writes runs.
+#[derive(clap::Args)]
+struct FormatArg {
+    /// Time-series format: csv.gz (the default), csv or parquet (sets `log_format`).
+    #[arg(long = "format", value_name = "FORMAT")]
+    format: Option<SeriesFormat>,
+}
+
+impl FormatArg {
+    /// The scenario override it stands for, if given.
+    fn as_override(&self) -> Option<String> {
+        self.format.map(evsim::runner::format_override)
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -391,7 +402,15 @@ fn run(cli: Cli) -> Result<ExitCode, AppError> {
                 "sweep: give SPEC.toml and --out DIR".into(),
             ));
         };
-        return sweep(&spec, &out, jobs, shard.as_deref(), format, quiet, force);
+        return sweep(
+            &spec,
+            &out,
+            jobs,
+            shard.as_deref(),
+            format.format,
+            quiet,
+            force,
+        );
     }
     run_command(cli.command).map(|()| ExitCode::SUCCESS)
 }
@@ -572,7 +591,7 @@ fn run_command(command: Command) -> Result<(), AppError> {
                 full_3d,
                 equal_distance,
                 quiet,
-                format,
+                format: format.format,
             };
             let report = reproduce(&scenarios, &out, &opts)?;
             let reproduced = report.claims.iter().filter(|c| c.reproduced).count();
@@ -618,7 +637,7 @@ fn run_command(command: Command) -> Result<(), AppError> {
             json,
             force,
         } => {
-            sets.extend(format.map(evsim::runner::format_override));
+            sets.extend(format.as_override());
             let maneuver = evsim::maneuver::Maneuver::from_name(&name)?;
             let vehicle = match vehicle {
                 Some(v) => v,
@@ -666,7 +685,7 @@ fn run_command(command: Command) -> Result<(), AppError> {
             quiet,
             force,
         } => {
-            overrides.extend(format.map(evsim::runner::format_override));
+            overrides.extend(format.as_override());
             evsim::runner::prepare_out_dir(&out, force)?;
             run_scenario(&scenario, &out, &overrides, quiet).map(|summary| {
             println!(
