@@ -459,45 +459,20 @@ fn a_sampled_parameter_file_value_reaches_the_vehicle() {
 
 #[test]
 fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
-    // The shipped study: every key reaches the scenario or the parameter file (a friction
-    // window by its index), and one shard of one run (an NEDC with S1-A, following the speed)
-    // completes.
+    // The shipped studies: every key reaches the scenario or the parameter file (a friction
+    // window and a speed by their indices), and the first run of each completes: an NEDC with
+    // S1-A following the speed, and Test 1 with Method 1.
     let dir = scratch("unknowns");
-    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps/paper_unknowns.toml");
-    let out = dir.0.join("out");
-    ok(&evsim(&[
-        "sweep",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--shard",
-        "0/224",
-        "--quiet",
-    ]));
-    let table = rows(&out.join("sweep.shard-0-of-224.csv"));
-    assert_eq!(table.len(), 2, "{table:?}");
-    let status = table[0].iter().position(|h| h == "status").unwrap_or(0);
-    assert_eq!(table[1][status], "complete", "{table:?}");
+    let (table, resolved) = first_run_of(&dir.0, "paper_unknowns.toml", 224);
     assert!(
         table[0]
             .iter()
             .any(|h| h == "vehicle_overrides.motors.rear.r_c_ohm")
     );
-    let col = |name: &str| {
-        table[0]
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or(usize::MAX)
-    };
-    let sampled: f64 = table[1][col("friction.windows[4].end_s")]
+    let sampled: f64 = table[1][col_of(&table, "friction.windows[4].end_s")]
         .parse()
         .unwrap_or(f64::NAN);
     assert!((1042.5..=1065.0).contains(&sampled), "{table:?}");
-    let resolved: toml::Table =
-        std::fs::read_to_string(out.join("runs/0000/scenario.resolved.toml"))
-            .ok()
-            .and_then(|t| toml::from_str(&t).ok())
-            .unwrap_or_default();
     let windows = resolved["friction"]["windows"]
         .as_array()
         .cloned()
@@ -505,27 +480,8 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
     assert_eq!(windows.len(), 4, "{resolved}");
     assert_eq!(windows[3]["end_s"].as_float(), Some(sampled));
     assert_eq!(windows[3]["start_s"].as_float(), Some(1035.0));
-    // Test 1's study: its first run completes, with each plateau's two points at one speed.
-    let spec =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sweeps/paper_unknowns_test1.toml");
-    let out = dir.0.join("test1");
-    ok(&evsim(&[
-        "sweep",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--shard",
-        "0/64",
-        "--quiet",
-    ]));
-    let table = rows(&out.join("sweep.shard-0-of-64.csv"));
-    assert_eq!(table.len(), 2, "{table:?}");
-    assert_eq!(table[1][col_of(&table, "status")], "complete");
-    let resolved: toml::Table =
-        std::fs::read_to_string(out.join("runs/0000/scenario.resolved.toml"))
-            .ok()
-            .and_then(|t| toml::from_str(&t).ok())
-            .unwrap_or_default();
+    // Test 1's: each plateau's two points at one sampled speed.
+    let (_, resolved) = first_run_of(&dir.0, "paper_unknowns_test1.toml", 64);
     let points = resolved["reference"]["points"]
         .as_array()
         .cloned()
@@ -535,6 +491,33 @@ fn the_paper_unknowns_study_plans_its_runs_and_its_first_one_completes() {
     assert_eq!(speed(2), speed(3));
     assert!((18.0..28.0).contains(&speed(4)), "{points:?}");
     assert_eq!(speed(4), speed(5));
+}
+
+/// Runs the first of the `runs` runs of the shipped study `name` (its shard 0 of `runs`) into
+/// `dir`: the shard's table, which says it completed, and the run's resolved scenario.
+fn first_run_of(dir: &Path, name: &str, runs: usize) -> (Vec<Vec<String>>, toml::Table) {
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/sweeps")
+        .join(name);
+    let out = dir.join(name);
+    let shard = format!("0/{runs}");
+    ok(&evsim(&[
+        "sweep",
+        s(&spec),
+        "--out",
+        s(&out),
+        "--shard",
+        &shard,
+        "--quiet",
+    ]));
+    let table = rows(&out.join(format!("sweep.shard-0-of-{runs}.csv")));
+    assert_eq!(table.len(), 2, "{table:?}");
+    assert_eq!(table[1][col_of(&table, "status")], "complete", "{table:?}");
+    let resolved = std::fs::read_to_string(out.join("runs/0000/scenario.resolved.toml"))
+        .ok()
+        .and_then(|t| toml::from_str(&t).ok())
+        .unwrap_or_default();
+    (table, resolved)
 }
 
 /// The index of column `name` in a table's header row.
