@@ -598,6 +598,32 @@ fn sweep_claims_decide_each_point_as_reproduce_does() {
             .is_some_and(|why| why.contains("(m1) is failed")),
         "{second:?}"
     );
+    // A time series recompressed in two gzip members (bgzip, pigz) is read whole: the same
+    // verdicts. One cut short is not the run its summary describes: its point is undecided.
+    let series = out.join("runs/0000/timeseries.csv.gz");
+    let text = evsim::series::text_of(&series).unwrap_or_else(|e| panic!("{e}"));
+    let gzip = |part: &str| {
+        use std::io::Write;
+        let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        e.write_all(part.as_bytes())
+            .and_then(|()| e.finish())
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let half = text.len() / 2;
+    let cut = text[..half].rfind('\n').map_or(0, |i| i + 1);
+    let mut members = gzip(&text[..cut]);
+    members.extend(gzip(&text[cut..]));
+    std::fs::write(&series, members).unwrap_or_else(|e| panic!("{e}"));
+    ok(&evsim(&["sweep", "claims", s(&out)]));
+    assert_eq!(rows(&out.join("claims.csv")), table);
+    std::fs::write(&series, gzip(&text[..cut])).unwrap_or_else(|e| panic!("{e}"));
+    let short = evsim(&["sweep", "claims", s(&out)]);
+    assert_eq!(short.status.code(), Some(1));
+    let reason = rows(&out.join("claims.csv"))[1]
+        .last()
+        .cloned()
+        .unwrap_or_default();
+    assert!(reason.contains("the time series is incomplete"), "{reason}");
     // A sweep that varies neither the method nor the strategy has no claims to decide.
     let plain = dir.0.join("plain");
     ok(&evsim(&[
