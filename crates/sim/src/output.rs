@@ -389,11 +389,6 @@ impl SeriesFormat {
         }
     }
 
-    /// The format `name` (as [`SeriesFormat::name`]) names, if any.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|f| f.name() == name)
-    }
-
     /// The format of a file by its name's ending (`.csv.gz`, `.csv`, `.parquet`), if any.
     pub fn of_path(path: &Path) -> Option<Self> {
         let name = path.file_name()?.to_str()?;
@@ -407,12 +402,15 @@ impl std::str::FromStr for SeriesFormat {
     type Err = String;
 
     fn from_str(name: &str) -> Result<Self, String> {
-        Self::from_name(name).ok_or_else(|| {
-            format!(
-                "unknown time-series format `{name}`; give one of {}",
-                Self::ALL.map(Self::name).join(", ")
-            )
-        })
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                format!(
+                    "unknown time-series format `{name}`; give one of {}",
+                    Self::ALL.map(Self::name).join(", ")
+                )
+            })
     }
 }
 
