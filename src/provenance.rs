@@ -74,23 +74,23 @@ pub struct Provenance {
     pub evsim_version: String,
     /// The git commit evsim was built from ([`GIT_COMMIT`]).
     pub git_commit: String,
-    /// FNV-1a 64 of the resolved scenario's text (its `log_format` left out: the format of the
-    /// output is not an input) and the files' hashes: equal inputs give equal values (absent if
-    /// the scenario did not load).
+    /// FNV-1a 64 of the resolved scenario (without its comment line, and its `log_format` left
+    /// out: the format of the output is not an input), evsim's version and commit, and the
+    /// files' hashes: equal inputs give equal values (absent if the scenario did not load).
     pub inputs_fnv1a64: Option<String>,
 }
 
 impl Provenance {
-    /// The provenance of a run of `file` with `overrides`; `resolved` is the loaded scenario
-    /// with its [`resolved_toml`] text, if it loaded.
+    /// The provenance of a run of `file` with `overrides`; `resolved` is the loaded scenario,
+    /// if it loaded.
     pub fn of(
         file: &Path,
         overrides: &[String],
-        resolved: Option<(&ResolvedScenario, &str)>,
+        resolved: Option<&ResolvedScenario>,
     ) -> Result<Self, AppError> {
         let mut files = Vec::new();
         let mut inputs_fnv1a64 = None;
-        if let Some((r, text)) = resolved {
+        if let Some(r) = resolved {
             for (role, path) in input_files(r) {
                 let bytes = std::fs::read(&path).map_err(AppError::io(&path))?;
                 files.push(InputFile {
@@ -99,13 +99,16 @@ impl Provenance {
                     path,
                 });
             }
-            let mut all = if r.scenario.log_format == SeriesFormat::default() {
-                text.to_string()
-            } else {
-                let mut as_default = r.clone();
-                as_default.scenario.log_format = SeriesFormat::default();
-                resolved_toml(&as_default)?
-            };
+            // The resolved scenario without its header line (the path as typed, which may be
+            // relative) and with the default format (the output's form is not an input); the
+            // code that runs it is one.
+            let mut as_default = r.clone();
+            as_default.scenario.log_format = SeriesFormat::default();
+            let mut all = format!(
+                "{}\nevsim {} {GIT_COMMIT}",
+                resolved_body(&as_default)?,
+                env!("CARGO_PKG_VERSION")
+            );
             for f in &files {
                 all.push_str(&format!("\n{} {}", f.role, f.fnv1a64));
             }
@@ -182,8 +185,18 @@ fn absolute(path: &Path) -> PathBuf {
 }
 
 /// The scenario as it ran (after overrides and sweep values), as TOML that `evsim run` takes
-/// from any folder: the name made explicit and every path absolute.
+/// from any folder, under a comment line that says what it came from.
 pub fn resolved_toml(r: &ResolvedScenario) -> Result<String, AppError> {
+    Ok(format!(
+        "# {} as run by evsim {} ({GIT_COMMIT}), every default and override written out.\n{}",
+        r.file.display(),
+        env!("CARGO_PKG_VERSION"),
+        resolved_body(r)?
+    ))
+}
+
+/// [`resolved_toml`] without its comment: the name made explicit and every path absolute.
+fn resolved_body(r: &ResolvedScenario) -> Result<String, AppError> {
     let dir = r.file.parent().unwrap_or(Path::new("."));
     let mut s = r.scenario.clone();
     s.name = Some(r.name.clone());
@@ -199,13 +212,8 @@ pub fn resolved_toml(r: &ResolvedScenario) -> Result<String, AppError> {
     if let Some(DriverConfig::OpenLoop { file, .. }) = s.driver.as_mut() {
         *file = absolute(&dir.join(&*file));
     }
-    let body = toml::to_string(&s)
-        .map_err(|e| AppError::Internal(format!("{}: resolved scenario: {e}", r.file.display())))?;
-    Ok(format!(
-        "# {} as run by evsim {} ({GIT_COMMIT}), every default and override written out.\n{body}",
-        r.file.display(),
-        env!("CARGO_PKG_VERSION"),
-    ))
+    toml::to_string(&s)
+        .map_err(|e| AppError::Internal(format!("{}: resolved scenario: {e}", r.file.display())))
 }
 
 #[cfg(test)]

@@ -59,13 +59,9 @@ pub fn run_one(
         && std::fs::create_dir_all(&spec.out).is_ok()
     {
         let loaded = Scenario::load(&spec.scenario, &spec.overrides).ok();
-        let provenance = loaded
-            .as_ref()
-            .and_then(|r| {
-                let text = resolved_toml(r).ok()?;
-                Provenance::of(&spec.scenario, &spec.overrides, Some((r, &text))).ok()
-            })
-            .map_or_else(|| Provenance::of(&spec.scenario, &spec.overrides, None), Ok);
+        // Without the input hashes if a file cannot be read now.
+        let provenance = Provenance::of(&spec.scenario, &spec.overrides, loaded.as_ref())
+            .or_else(|_| Provenance::of(&spec.scenario, &spec.overrides, None));
         let name = loaded.map_or(spec.label.clone(), |r| run_name(&r.name, &spec.overrides));
         let summary = serde_json::json!({
             "scenario": name,
@@ -112,11 +108,7 @@ fn run_unchecked(
     let resolved = resolved_toml(&scenario)?;
     let resolved_path = spec.out.join(RESOLVED_SCENARIO);
     std::fs::write(&resolved_path, &resolved).map_err(AppError::io(&resolved_path))?;
-    let provenance = Provenance::of(
-        &spec.scenario,
-        &spec.overrides,
-        Some((&scenario, &resolved)),
-    )?;
+    let provenance = Provenance::of(&spec.scenario, &spec.overrides, Some(&scenario))?;
     let every = (scenario.scenario.log_every_s / scenario.scenario.control_period_s).round() as u64;
     let log = TimeSeriesWriter::create(&spec.out, scenario.scenario.log_format, &sim, every)?;
     bar.set_length(sim.steps_total());

@@ -9,7 +9,7 @@ use evsim_sim::scenario::ResolvedScenario;
 use evsim_sim::{Scenario, SimError};
 use serde::Deserialize;
 
-use crate::provenance::{Provenance, fnv1a64, resolved_toml};
+use crate::provenance::{Provenance, fnv1a64};
 use crate::runner::{OUTPUT_MARKER, RunSpec, prepare_out_dir, run_each_with};
 use crate::{AppError, sampling};
 
@@ -574,9 +574,8 @@ fn is_done(spec: &RunSpec, r: &ResolvedScenario) -> bool {
     let Ok(summary) = serde_json::from_str::<serde_json::Value>(&text) else {
         return false;
     };
-    let now = resolved_toml(r)
+    let now = Provenance::of(&spec.scenario, &spec.overrides, Some(r))
         .ok()
-        .and_then(|t| Provenance::of(&spec.scenario, &spec.overrides, Some((r, &t))).ok())
         .and_then(|p| p.inputs_fnv1a64);
     summary["status"] == "complete"
         && now.is_some()
