@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use crate::AppError;
 use crate::plots::{BarChart, draw_bar_charts};
-use crate::sweep::{wh_per_km, write_tables};
+use crate::sweep::{read_tables, tables_in, write_tables};
 
 /// One compared run.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,28 +43,55 @@ impl Entry {
 }
 
 fn per_km(wh: Option<f64>, distance_m: Option<f64>) -> Option<f64> {
-    wh_per_km(&serde_json::json!({ "energy_wh": wh?, "distance_m": distance_m? }))
+    crate::sweep::per_km(wh?, distance_m?)
 }
 
-/// The runs `input` names: a run folder (its `summary.json`), a sweep folder (its `sweep.csv`)
-/// or a sweep table (CSV).
+/// The runs `input` names: a run folder (its `summary.json`), a sweep folder (its `sweep.csv`,
+/// or its shards' tables) or a sweep table (CSV).
 pub fn entries(input: &Path) -> Result<Vec<Entry>, AppError> {
     let summary = input.join("summary.json");
     if summary.is_file() {
         return Ok(vec![from_summary(input, &summary)?]);
     }
-    let table = if input.is_dir() {
-        input.join("sweep.csv")
-    } else {
-        input.to_path_buf()
-    };
-    if !table.is_file() {
+    if !tables_in(input)?.iter().any(|t| t.is_file()) {
         return Err(AppError::Usage(format!(
             "{}: neither a run folder (summary.json), a sweep folder (sweep.csv) nor a sweep table",
             input.display()
         )));
     }
-    from_table(&table)
+    let (header, rows) = read_tables(&[input.to_path_buf()])?;
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let Some(status) = col("status") else {
+        return Err(AppError::Format {
+            path: input.to_path_buf(),
+            message: "not a sweep table (no status column)".into(),
+        });
+    };
+    Ok(rows
+        .iter()
+        .map(|row| {
+            let num = |name: &str| col(name).and_then(|j| row.get(j)?.parse::<f64>().ok());
+            // The varied values are the columns between the run id and the status.
+            let varied: Vec<String> = (2..status)
+                .map(|j| format!("{}={}", header[j], row[j]))
+                .collect();
+            let short = row[1].clone();
+            Entry {
+                name: if varied.is_empty() {
+                    short.clone()
+                } else {
+                    format!("{short} {}", varied.join(" "))
+                },
+                short,
+                status: row[status].clone(),
+                energy_wh: num("energy_wh"),
+                battery_energy_wh: num("battery_energy_wh"),
+                distance_m: num("distance_m"),
+                mean_abs_slip: num("mean_abs_slip"),
+                final_soc: num("final_soc"),
+            }
+        })
+        .collect())
 }
 
 fn from_summary(dir: &Path, file: &Path) -> Result<Entry, AppError> {
@@ -86,46 +113,6 @@ fn from_summary(dir: &Path, file: &Path) -> Result<Entry, AppError> {
         mean_abs_slip: v["mean_abs_slip"].as_f64(),
         final_soc: v["final_soc"].as_f64(),
     })
-}
-
-fn from_table(table: &Path) -> Result<Vec<Entry>, AppError> {
-    let format = |message: String| AppError::Format {
-        path: table.to_path_buf(),
-        message,
-    };
-    let mut r = csv::Reader::from_path(table).map_err(|e| format(e.to_string()))?;
-    let header = r.headers().map_err(|e| format(e.to_string()))?.clone();
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let (Some(run_id), Some(status)) = (col("run_id"), col("status")) else {
-        return Err(format(
-            "not a sweep table (no run_id, status columns)".into(),
-        ));
-    };
-    let mut out = Vec::new();
-    for row in r.records() {
-        let row = row.map_err(|e| format(e.to_string()))?;
-        let num = |name: &str| col(name).and_then(|j| row.get(j)?.parse::<f64>().ok());
-        // The varied values are the columns between the run id and the status.
-        let varied: Vec<String> = (run_id + 1..status)
-            .map(|j| format!("{}={}", &header[j], row.get(j).unwrap_or("")))
-            .collect();
-        let short = row.get(run_id).unwrap_or("").to_string();
-        out.push(Entry {
-            name: if varied.is_empty() {
-                short.clone()
-            } else {
-                format!("{short} {}", varied.join(" "))
-            },
-            short,
-            status: row.get(status).unwrap_or("").to_string(),
-            energy_wh: num("energy_wh"),
-            battery_energy_wh: num("battery_energy_wh"),
-            distance_m: num("distance_m"),
-            mean_abs_slip: num("mean_abs_slip"),
-            final_soc: num("final_soc"),
-        });
-    }
-    Ok(out)
 }
 
 /// The columns of the comparison table.

@@ -639,13 +639,15 @@ fn table(
 
 /// Energy per distance of a run's summary, Wh/km (none for a run that did not move).
 pub fn wh_per_km(summary: &serde_json::Value) -> Option<f64> {
-    match (
-        summary["energy_wh"].as_f64(),
-        summary["distance_m"].as_f64(),
-    ) {
-        (Some(e), Some(d)) if d > 0.0 => Some(e / (d / 1000.0)),
-        _ => None,
-    }
+    per_km(
+        summary["energy_wh"].as_f64()?,
+        summary["distance_m"].as_f64()?,
+    )
+}
+
+/// `wh` per km over `distance_m` (none for a run that did not move).
+pub fn per_km(wh: f64, distance_m: f64) -> Option<f64> {
+    (distance_m > 0.0).then(|| wh / (distance_m / 1000.0))
 }
 
 /// The sweep table's columns that stay text in Parquet even when their cells look like numbers.
@@ -715,7 +717,7 @@ fn write_parquet(
 }
 
 /// The tables `input` names: a CSV file, or a folder's shard tables (else its `sweep.csv`).
-fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
+pub(crate) fn tables_in(input: &Path) -> Result<Vec<PathBuf>, AppError> {
     if !input.is_dir() {
         return Ok(vec![input.to_path_buf()]);
     }
