@@ -93,14 +93,21 @@ impl SteadyTurn {
 /// 0.25 and 1 m/s²), and must count.
 pub const GRADIENT_WINDOW_MARGIN: f64 = 0.05;
 
+/// The a_y window `[ay_from, ay_to]` widened by [`GRADIENT_WINDOW_MARGIN`] on either side, m/s².
+pub fn gradient_window(ay_from: f64, ay_to: f64) -> [f64; 2] {
+    [
+        ay_from * (1.0 - GRADIENT_WINDOW_MARGIN),
+        ay_to * (1.0 + GRADIENT_WINDOW_MARGIN),
+    ]
+}
+
 /// ISO 4138's understeer gradient, rad/(m/s²), and the number of turns it rests on: the
-/// least-squares slope of δ − L/R over a_y for the turns with |a_y| in `[ay_from, ay_to]`
-/// widened by [`GRADIENT_WINDOW_MARGIN`]; `None` with fewer than two such turns.
-pub fn understeer_gradient(turns: &[SteadyTurn], ay_from: f64, ay_to: f64) -> Option<(f64, usize)> {
-    let window = ay_from * (1.0 - GRADIENT_WINDOW_MARGIN)..=ay_to * (1.0 + GRADIENT_WINDOW_MARGIN);
+/// least-squares slope of δ − L/R over a_y for the turns with |a_y| in `[lo, hi]`; `None` with
+/// fewer than two such turns.
+pub fn understeer_gradient(turns: &[SteadyTurn], [lo, hi]: [f64; 2]) -> Option<(f64, usize)> {
     let points: Vec<(f64, f64)> = turns
         .iter()
-        .filter(|p| window.contains(&p.ay_mps2.abs()))
+        .filter(|p| (lo..=hi).contains(&p.ay_mps2.abs()))
         .map(|p| (p.ay_mps2.abs(), p.excess_steer_rad * p.ay_mps2.signum()))
         .collect();
     least_squares_line(&points).map(|(slope, _)| (slope, points.len()))
@@ -342,11 +349,12 @@ mod tests {
                 SteadyTurn::new(v, v / r, ay, l / r + excess, l)
             })
             .collect();
-        let (grad, n) = understeer_gradient(&turns, 0.25, 1.0).unwrap_or((f64::NAN, 0));
+        let (grad, n) =
+            understeer_gradient(&turns, gradient_window(0.25, 1.0)).unwrap_or((f64::NAN, 0));
         assert!((grad - k).abs() < 1e-12, "{grad}");
         assert_eq!(n, 4);
         assert!((turns[5].radius_m - r).abs() < 1e-12);
-        assert!(understeer_gradient(&turns[..1], 0.25, 1.0).is_none());
+        assert!(understeer_gradient(&turns[..1], gradient_window(0.25, 1.0)).is_none());
         // A right turn (negative a_y, δ, yaw rate) gives the same gradient.
         let mirrored: Vec<SteadyTurn> = turns
             .iter()
@@ -360,7 +368,8 @@ mod tests {
                 )
             })
             .collect();
-        let (grad_right, _) = understeer_gradient(&mirrored, 0.25, 1.0).unwrap_or((f64::NAN, 0));
+        let (grad_right, _) =
+            understeer_gradient(&mirrored, gradient_window(0.25, 1.0)).unwrap_or((f64::NAN, 0));
         assert!((grad_right - k).abs() < 1e-12, "{grad_right}");
     }
 

@@ -746,7 +746,9 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
             break;
         }
     }
-    let fit = metrics::understeer_gradient(&turns, 0.25, 1.0);
+    // ISO 4138's 0.25–1 m/s², widened a little: a speed step aimed at an end lands beside it.
+    let window = metrics::gradient_window(0.25, 1.0);
+    let fit = metrics::understeer_gradient(&turns, window);
     let gradient = fit.map(|(k, _)| k);
     let held = turns.last().map(|p| p.ay_mps2);
     let kinematic = l / radius;
@@ -772,7 +774,7 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
     Ok(json!({
         "understeer_gradient_rad_per_mps2": gradient,
         "gradient_points": fit.map_or(0, |(_, n)| n),
-        "gradient_ay_range_mps2": [0.25, 1.0],
+        "gradient_ay_range_mps2": window,
         "wheelbase_m": l,
         "kinematic_steer_rad": kinematic,
         "max_steady_ay_mps2": held,
