@@ -344,8 +344,22 @@ mod tests {
         let f = TirFile::parse(&format!("[UNITS]\nLENGTH = 'mm'\n{model}")).unwrap();
         let e = check_units(&f).unwrap_err();
         assert_eq!(e.place, "[UNITS] LENGTH");
-        let f = TirFile::parse(&format!("[UNITS]\nANGLE = 'deg'\n{model}")).unwrap();
-        assert!(check_units(&f).is_err());
+        // Every unit SI but the one under test, so that each error is that unit's.
+        let si = |angle: &str| {
+            format!(
+                "[UNITS]\nLENGTH = 'meter'\nFORCE = 'newton'\n{angle}MASS = 'kg'\nTIME = 'second'\n{model}"
+            )
+        };
+        assert_eq!(
+            check_units(&TirFile::parse(&si("ANGLE = 'radian'\n")).unwrap()),
+            Ok(())
+        );
+        let e = check_units(&TirFile::parse(&si("ANGLE = 'deg'\n")).unwrap()).unwrap_err();
+        assert_eq!(e.place, "[UNITS] ANGLE");
+        assert!(e.reason.contains("'deg' is not supported"), "{e}");
+        let e = check_units(&TirFile::parse(&si("")).unwrap()).unwrap_err();
+        assert_eq!(e.place, "[UNITS] ANGLE");
+        assert!(e.reason.contains("missing"), "{e}");
         assert!(check_units(&TirFile::parse(model).unwrap()).is_err());
         assert_eq!(check_model(&TirFile::parse(model).unwrap()), Ok(()));
         let f = TirFile::parse("[MODEL]\nFITTYP = 61\n").unwrap();

@@ -105,6 +105,22 @@ fn read() -> MfCoefficients {
 }
 
 #[test]
+fn a_negative_use_mode_is_read_as_given_with_a_note() {
+    let mirrored = TIR.replace(
+        "USE_MODE                 = 4 ",
+        "USE_MODE                 = -4 ",
+    );
+    assert_ne!(mirrored, TIR);
+    let (coefficients, notes) =
+        MfCoefficients::from_tir(&mirrored).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        notes.iter().any(|n| n.contains("USE_MODE = -4")),
+        "{notes:?}"
+    );
+    assert_eq!(coefficients, read());
+}
+
+#[test]
 fn reader_takes_the_numbers_of_the_file() {
     let m = read();
     assert_eq!(m.fnomin_n, 3800.0);
