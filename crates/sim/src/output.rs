@@ -923,13 +923,6 @@ impl Summary {
             },
         }
     }
-
-    /// Writes it as pretty JSON (atomically: a temporary file renamed into place).
-    pub fn write(&self, path: &Path) -> Result<(), SimError> {
-        let value = serde_json::to_value(self)
-            .map_err(|e| SimError::write(path.to_path_buf(), std::io::Error::other(e)))?;
-        write_json(path, &value)
-    }
 }
 
 /// `path` with `.partial` appended.

@@ -792,27 +792,18 @@ mod tests {
         }
     }
 
-    /// Front and rear motors of the four-wheel in-wheel-motor preset, torque- and power-limited,
-    /// with the inverter's 113.14 V (V_dc/√2) as a voltage limit: beyond ~55 rad/s their back-EMF
-    /// exceeds it.
+    /// Front and rear motors of the four-wheel in-wheel-motor preset (read from its file),
+    /// torque- and power-limited, with the inverter's 113.14 V (V_dc/√2) as a voltage limit:
+    /// beyond ~55 rad/s their back-EMF exceeds it.
     fn iwm() -> [PmsmParams; 2] {
-        let motor = |r_a_ohm, r_c_ohm, l_d_h, l_q_h, psi_a_wb, t_nm, p_w| PmsmParams {
-            r_a_ohm,
-            r_c_ohm,
-            l_d_h,
-            l_q_h,
-            psi_a_wb,
-            pole_pairs: 12,
-            j_m_kgm2: 0.1,
-            torque_limit_nm: Some(t_nm),
-            current_limit_a: None,
-            power_limit_w: Some(p_w),
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../models/four_wheel_iwm_ev.toml");
+        let params = crate::params::VehicleParams::load(&file, &[])
+            .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        ["front", "rear"].map(|k| PmsmParams {
             voltage_limit_v: Some(113.14),
-        };
-        [
-            motor(0.1778, 76.80, 0.000978, 0.001124, 0.17285, 500.0, 20000.0),
-            motor(0.2481, 107.16, 0.001333, 0.001533, 0.16883, 340.0, 10700.0),
-        ]
+            ..params.motors[k].clone()
+        })
     }
 
     /// The former minimiser, kept as the reference: a 128-cell scan of the loss over the same
