@@ -116,7 +116,7 @@ fn from_summary(dir: &Path, file: &Path) -> Result<Entry, AppError> {
 }
 
 /// The columns of the comparison table.
-pub const COLUMNS: [&str; 10] = [
+const COLUMNS: [&str; 10] = [
     "run",
     "name",
     "status",
@@ -130,7 +130,7 @@ pub const COLUMNS: [&str; 10] = [
 ];
 
 /// The table's rows, one per entry, in [`COLUMNS`]' order.
-pub fn rows(entries: &[Entry]) -> Vec<Vec<String>> {
+fn rows(entries: &[Entry]) -> Vec<Vec<String>> {
     let f = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     entries
         .iter()

@@ -315,26 +315,19 @@ fn legend_spot(
         .unwrap_or(((left, top), 0))
 }
 
-/// The finite points of `c`, through `to_px`, as polylines (a point set as single points).
-fn pixel_paths(
-    curves: &[&Curve],
-    points: bool,
-    to_px: impl Fn(f64, f64) -> (f64, f64),
-) -> Vec<Vec<(f64, f64)>> {
-    let mut paths = Vec::new();
-    for c in curves {
-        let finite =
-            c.x.iter()
-                .zip(&c.y)
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(&x, &y)| to_px(x, y));
-        if points {
-            paths.extend(finite.map(|p| vec![p]));
-        } else {
-            paths.push(finite.collect());
-        }
-    }
-    paths
+/// The finite points of a panel's curves, through `to_px`, as polylines, and of its marker
+/// sets as single points: what its legend must not cover.
+fn panel_paths(p: &Panel, to_px: impl Fn(f64, f64) -> (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let finite = |c: &Curve| {
+        c.x.iter()
+            .zip(&c.y)
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|(&x, &y)| to_px(x, y))
+            .collect::<Vec<_>>()
+    };
+    let lines = p.curves.iter().map(finite);
+    let points = p.markers.iter().flat_map(finite).map(|pt| vec![pt]);
+    lines.chain(points).collect()
 }
 
 fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> Result<(), String> {
@@ -366,12 +359,7 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 (y1 - y) / (y1 - y0) * f64::from(plot.1),
             )
         };
-        let mut paths = pixel_paths(&p.curves.iter().collect::<Vec<_>>(), false, to_px);
-        paths.extend(pixel_paths(
-            &p.markers.iter().collect::<Vec<_>>(),
-            true,
-            to_px,
-        ));
+        let paths = panel_paths(p, to_px);
         let share = f64::from(size.1 + 18) / f64::from(plot.1.max(1));
         if legend_spot(&paths, size, plot).1 > 0 && share < 0.5 {
             y1 = y0 + (y1 - y0) / (1.0 - share);
@@ -450,12 +438,7 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> R
                 let (a, b) = chart.backend_coord(&(x, y));
                 (f64::from(a - base.0), f64::from(b - base.1))
             };
-            let mut paths = pixel_paths(&p.curves.iter().collect::<Vec<_>>(), false, to_px);
-            paths.extend(pixel_paths(
-                &p.markers.iter().collect::<Vec<_>>(),
-                true,
-                to_px,
-            ));
+            let paths = panel_paths(p, to_px);
             let ((x, y), _) = legend_spot(&paths, size, (w as i32, h as i32));
             SeriesLabelPosition::Coordinate(x, y)
         }
@@ -617,7 +600,7 @@ fn lines(title: &str, y_label: &str, curves: Vec<Curve>) -> Chart {
     Chart::Lines(panel(title, y_label, curves))
 }
 
-/// A panel of `curves` against time, the legend where plotters puts it.
+/// A panel of `curves` against time, the legend where it covers the least data.
 fn panel(title: &str, y_label: &str, curves: Vec<Curve>) -> Panel {
     Panel {
         title: title.to_string(),
