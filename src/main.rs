@@ -173,9 +173,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Run a standard lateral manoeuvre (constant-radius, step-steer, double-lane-change,
-    /// sine-with-dwell, mu-split-braking, tip-over); write its runs, its figure and
-    /// DIR/maneuver.json with the metrics.
+    /// Run a standard manoeuvre (constant-radius, step-steer, double-lane-change,
+    /// sine-with-dwell, straight-braking, mu-split-braking, tip-over); write its runs, its
+    /// figure and DIR/maneuver.json with the metrics.
     Maneuver {
         /// The manoeuvre.
         name: String,
@@ -945,6 +945,18 @@ fn vehicle(
             "front_track_m": axles.front_track_m,
             "rear_track_m": axles.rear_track_m,
             "yaw_inertia_kgm2": model.yaw_inertia_kgm2(),
+            "brakes": model.brakes.as_ref().map(|b| serde_json::json!({
+                "max_pressure_bar": b.params.max_pressure_bar,
+                "time_constant_s": b.params.time_constant_s,
+                "distribution": b.params.distribution,
+                "front_share_fixed": b.front_share(&model.front_wheels()),
+                "total_capacity_nm": b.total_capacity_nm(),
+                "wheels": model.wheels.iter().enumerate().map(|(i, w)| serde_json::json!({
+                    "number": w.number,
+                    "torque_per_bar_nm": b.torque_per_bar_nm[i],
+                    "capacity_nm": b.capacity_nm(i),
+                })).collect::<Vec<_>>(),
+            })),
             "mu": mu,
             "wheels": wheels,
             "ems": ems_json,
@@ -1013,6 +1025,26 @@ fn vehicle(
             zp,
             c_alpha
         );
+    }
+    match &model.brakes {
+        Some(b) => println!(
+            "  friction brakes   {:.1} N m in all at {} bar (wheels {}), front share {:.3} when fixed; {:?} distribution, {} s actuator",
+            b.total_capacity_nm(),
+            b.params.max_pressure_bar,
+            model
+                .wheels
+                .iter()
+                .enumerate()
+                .map(|(i, w)| format!("{} {:.0} N m", w.number, b.capacity_nm(i)))
+                .collect::<Vec<_>>()
+                .join(", "),
+            b.front_share(&model.front_wheels()),
+            b.params.distribution,
+            b.params.time_constant_s
+        ),
+        None => println!(
+            "  friction brakes   none: only the motors brake ([brakes] in the parameter file)"
+        ),
     }
     match &ems {
         Ok((plant, g, certificate)) => {

@@ -7,8 +7,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use evsim_vehicle::VehicleParams;
 use evsim_vehicle::detect::Discovery;
+use evsim_vehicle::{BrakeParams, VehicleParams};
 
 /// The preset whose tyre and OCV shape the template scales, and its URDF (for the wheel radius
 /// and load the tyre's lengths and damping belong to).
@@ -273,5 +273,35 @@ pub fn parameter_file(d: &Discovery, t: Targets) -> Result<String, String> {
          [battery]\nocv_table = [{}]\ninternal_resistance_ohm = {r_int:.6e}\ncapacity_ah = {capacity_ah:.3}\ninitial_soc = 0.9",
         table.join(", ")
     );
+    let wheels: Vec<_> = d.wheels.iter().map(|w| (w.centre_cs, w.radius_m)).collect();
+    let _ = writeln!(w, "\n{}", brakes_section(m, g, &d.cog_cs, &wheels));
     Ok(s)
+}
+
+/// The `[brakes]` table of [`BrakeParams::sized_for`] with its rule in comments (the template's,
+/// and how the shipped presets' were made).
+pub fn brakes_section(
+    mass_kg: f64,
+    gravity_mps2: f64,
+    cog_cs: &nalgebra::Vector3<f64>,
+    wheels: &[(nalgebra::Vector3<f64>, f64)],
+) -> String {
+    let b = BrakeParams::sized_for(mass_kg, gravity_mps2, cog_cs, wheels);
+    let front = wheels.iter().filter(|(c, _)| c.x > cog_cs.x).count();
+    let front_nm = front as f64 * b.front_torque_per_bar_nm * b.max_pressure_bar;
+    let rear_nm = (wheels.len() - front) as f64 * b.rear_torque_per_bar_nm * b.max_pressure_bar;
+    format!(
+        "# PLACEHOLDER friction brakes: full pedal ({} bar) gives 1.2 m g r = {:.1} N m in all, enough to lock\n\
+         # every wheel on mu = 1.0 with 20 % to spare; front share {:.3} = (l_r + 0.8 h) / L, the ideal\n\
+         # one at 0.8 g (clamped to [0.5, 0.9]), shared equally by the {front} wheel(s) ahead of the COG; a\n\
+         # 0.05 s actuator; one pressure at every wheel (distribution = \"ideal\" shares by load).\n\
+         [brakes]\nmax_pressure_bar = {}\nfront_torque_per_bar_nm = {:.4}\nrear_torque_per_bar_nm = {:.4}\ntime_constant_s = {}\ndistribution = \"fixed\"",
+        b.max_pressure_bar,
+        front_nm + rear_nm,
+        front_nm / (front_nm + rear_nm),
+        b.max_pressure_bar,
+        b.front_torque_per_bar_nm,
+        b.rear_torque_per_bar_nm,
+        b.time_constant_s
+    )
 }

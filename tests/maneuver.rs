@@ -206,74 +206,111 @@ fn tip_over_lifts_the_inner_front_wheel_near_the_static_stability_limit_then_rol
 }
 
 #[test]
-fn mu_split_yaw_acceleration_follows_the_braking_force_difference() {
+fn mu_split_braking_with_and_without_abs_on_the_table_a1_vehicle() {
+    // ISO 14512 on the trike: full braking from 20 m/s, μ 0.9 left (and under the rear wheel),
+    // 0.1 right. The yaw is checked against the tyres' moments at every step in
+    // tests/braking.rs; here the manoeuvre's own numbers, against each other.
     let out = scratch("musplit");
     let m = maneuver("mu-split-braking", &out, &[]);
     eprintln!("mu-split: {m}");
-    let model = table_a1();
-    let cog = model.cog_cs();
-    let iz = model.yaw_inertia_kgm2();
-    let series = evsim::series::file_in(&out.0.join("no_driver"))
-        .and_then(|p| evsim::series::text_of(&p))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let mut rows = csv::Reader::from_reader(series.as_bytes());
-    let header: Vec<String> = rows
-        .headers()
-        .map(|h| h.iter().map(str::to_string).collect())
-        .unwrap_or_default();
-    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or(usize::MAX);
-    let (tb, window) = (num(&m, "braking_starts_s"), 0.05);
-    // M_z = Σ −(y_i − y_cog) F_x,i: (F_right − F_left) t/2 for the front pair, the rear wheel
-    // on the centre line. Cruising before the braking, Method 4 drives the high-μ wheel harder
-    // and the tyres' side forces balance that moment; the braking forces are the changes from
-    // it, and their moment over the window's samples gives the yaw acceleration.
-    let mut mz = Vec::new();
-    let mut before = None;
-    for row in rows.records().flatten() {
-        let v = |c: usize| {
-            row.get(c)
-                .and_then(|s| s.parse::<f64>().ok())
-                .unwrap_or(f64::NAN)
-        };
-        let t = v(col("t_s"));
-        let m: f64 = model
-            .wheels
-            .iter()
-            .map(|w| -(w.centre_cs.y - cog.y) * v(col(&format!("fx{}_n", w.number))))
-            .sum();
-        if t <= tb + 1e-9 {
-            before = Some(m);
-        } else if t <= tb + window + 1e-9 {
-            mz.push(m - before.unwrap_or(f64::NAN));
-        }
-    }
-    assert!(!mz.is_empty());
-    let expected = mz.iter().sum::<f64>() / mz.len() as f64 / iz;
-    for run in ["no_driver", "lane_keeping"] {
+    for run in [
+        "abs_lane_keeping",
+        "abs_no_driver",
+        "no_abs_lane_keeping",
+        "no_abs_no_driver",
+    ] {
+        assert_eq!(m[run]["status"], "complete", "{run}: {}", m[run]);
+        // Towards the high-μ side (left, positive), and as the logged tyre moments say: the
+        // two means are taken from 10 ms samples, so within 0.1 rad/s² (tests/braking.rs
+        // checks the same at every step to 5 %).
         let measured = num(&m[run], "initial_yaw_acceleration_radps2");
-        // Towards the high-μ side (left, positive), of the order of M_z / I_z (lateral forces
-        // and the load shift add to it). A check of the manoeuvre's sign and scale only: the
-        // yaw acceleration is validated against M_z/I_z (to 2 %, measured 0.05 %) in tests/lateral_validation.rs,
-        // with the braking torques applied as a step rather than through the speed loop.
+        let moments = num(&m[run], "mz_tyres_over_iz_radps2");
+        assert!(measured > 0.0, "{run}: {measured}");
         assert!(
-            measured > 0.0 && expected > 0.0,
-            "{run}: {measured} vs {expected}"
+            (measured - moments).abs() < 0.1,
+            "{run}: {measured} vs {moments}"
         );
+        // The brake onset is when the pedal starts (the speed PI drives a little before).
         assert!(
-            measured / expected > 0.5 && measured / expected < 2.0,
-            "{run}: {measured} vs M_z/I_z = {expected}"
+            (num(&m[run], "brake_onset_s") - 0.5).abs() <= 0.011,
+            "{run}"
         );
-        let mfdd = num(&m[run], "mean_deceleration_mps2");
-        assert!((mfdd / 1.5 - 1.0).abs() < 0.1, "{run}: MFDD {mfdd}");
     }
+    // Without ABS the front wheels lock; with it none does, and its yaw-moment build-up delay
+    // halves the initial yaw acceleration at least.
+    assert!(
+        !m["no_abs_no_driver"]["locked_wheels"]
+            .as_array()
+            .is_none_or(Vec::is_empty)
+    );
+    assert_eq!(m["abs_no_driver"]["locked_wheels"], serde_json::json!([]));
+    assert!(
+        num(&m, "abs_no_driver.initial_yaw_acceleration_radps2")
+            < 0.5 * num(&m, "no_abs_no_driver.initial_yaw_acceleration_radps2")
+    );
     let (kept, free) = (
-        num(&m, "lane_keeping.max_lateral_deviation_m"),
-        num(&m, "no_driver.max_lateral_deviation_m"),
+        num(&m, "abs_lane_keeping.max_lateral_deviation_m"),
+        num(&m, "abs_no_driver.max_lateral_deviation_m"),
     );
     assert!(
         kept < 0.5 * free,
         "lane keeping {kept} m, no driver {free} m"
     );
+}
+
+#[test]
+fn straight_braking_reports_abs_efficiency_and_locked_wheels() {
+    let out = scratch("straight");
+    let m = maneuver("straight-braking", &out, &["--speed-mps", "20"]);
+    for surface in ["high_mu", "low_mu"] {
+        let (abs, locked) = (
+            &m[format!("{surface}_abs")],
+            &m[format!("{surface}_no_abs")],
+        );
+        assert_eq!(abs["status"], "complete");
+        assert_eq!(abs["locked_wheels"], serde_json::json!([]), "{abs}");
+        assert!(!locked["locked_wheels"].as_array().is_none_or(Vec::is_empty));
+        // η without the drag: within what the tyre can give (its peak, f = 1), and ABS at
+        // least 0.85 of it; the distance within 10 % of v₀²/(2 MFDD) (the exact hand check,
+        // with the pedal's build-up, is in tests/braking.rs).
+        let eta = num(abs, "abs_efficiency_without_drag");
+        assert!((0.85..=1.0).contains(&eta), "{surface}: η {eta}");
+        let d = num(abs, "stopping_distance_m");
+        let from_mfdd = 20.0 * 20.0 / (2.0 * num(abs, "mean_deceleration_mps2"));
+        assert!(
+            (d / from_mfdd - 1.0).abs() < 0.1,
+            "{surface}: {d} vs {from_mfdd}"
+        );
+    }
+    // A locked wheel slides at f(−1) = 0.915 of the peak: without ABS η is lower on the dry road.
+    assert!(num(&m, "high_mu_no_abs.abs_efficiency") < num(&m, "high_mu_abs.abs_efficiency"));
+    // The vehicle without a steer joint is fine here (nothing steers).
+    let e = maneuver_raw("straight-braking", &out.0, &["--set", "pedal=1.5"]);
+    assert!(!e.status.success());
+    assert!(String::from_utf8_lossy(&e.stderr).contains("at most 1"));
+}
+
+#[test]
+fn sine_with_dwell_with_esc_meets_fmvss_126_where_the_car_without_fails() {
+    // The in-wheel-motor car oversteers in FMVSS 126's sine with dwell (yaw-rate ratios up to
+    // 0.7 at 2.5–4.5 δ_ref); its ESC, braking the outer front wheel, damps the yaw after the
+    // dwell. The series with ESC off is the same as without brakes.
+    let out = scratch("swd_esc");
+    let m = maneuver(
+        "sine-with-dwell",
+        &out,
+        &[
+            "--vehicle",
+            "models/four_wheel_iwm_ev.urdf",
+            "--set",
+            "amplitude_factor=4.0",
+        ],
+    );
+    assert_eq!(m["fmvss126_yaw_ratio_limits_met"], false, "{m}");
+    let esc = &m["with_esc"];
+    assert_eq!(esc["fmvss126_yaw_ratio_limits_met"], true, "{esc}");
+    let off = m["series"].as_array().map_or(0, Vec::len);
+    assert_eq!(esc["series"].as_array().map_or(0, Vec::len), off);
 }
 
 #[test]

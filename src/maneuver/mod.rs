@@ -9,8 +9,11 @@
 //! - `step-steer`: ISO 7401 step steer input.
 //! - `double-lane-change`: ISO 3888-2 obstacle avoidance track.
 //! - `sine-with-dwell`: FMVSS 126 (49 CFR 571.126) sine with dwell.
-//! - `mu-split-braking`: straight-line braking with the left wheels on high and the right on
-//!   low friction (ISO 14512's μ-split, braked by the motors).
+//! - `straight-braking`: full braking in a straight line on a uniform high and a low μ, with
+//!   and without ABS (stopping distance, MFDD, ABS efficiency, locked wheels).
+//! - `mu-split-braking`: ISO 14512 straight-line braking with the left wheels on high and the
+//!   right on low friction: full braking on the friction brakes, with and without ABS, with and
+//!   without a lane-keeping driver.
 //! - `tip-over`: a slow steer ramp at constant speed to wheel lift and rollover.
 
 pub mod metrics;
@@ -51,6 +54,8 @@ pub enum Maneuver {
     DoubleLaneChange,
     /// FMVSS 126 sine with dwell.
     SineWithDwell,
+    /// Full braking on uniform μ.
+    StraightBraking,
     /// Braking on μ-split.
     MuSplitBraking,
     /// Steer ramp to rollover.
@@ -58,11 +63,12 @@ pub enum Maneuver {
 }
 
 /// Every manoeuvre with its command-line name.
-pub const MANEUVERS: [(&str, Maneuver); 6] = [
+pub const MANEUVERS: [(&str, Maneuver); 7] = [
     ("constant-radius", Maneuver::ConstantRadius),
     ("step-steer", Maneuver::StepSteer),
     ("double-lane-change", Maneuver::DoubleLaneChange),
     ("sine-with-dwell", Maneuver::SineWithDwell),
+    ("straight-braking", Maneuver::StraightBraking),
     ("mu-split-braking", Maneuver::MuSplitBraking),
     ("tip-over", Maneuver::TipOver),
 ];
@@ -166,6 +172,17 @@ const SINE_WITH_DWELL: &[Param] = &[
         "road-wheel rate of the slowly increasing steer (FMVSS 126: 13.5 °/s at the handwheel, here over the default ratio 15)",
     ),
 ];
+const STRAIGHT_BRAKING: &[Param] = &[
+    param("mu", 0.9, "road friction of the high-μ runs"),
+    param("mu_low", 0.3, "road friction of the low-μ runs"),
+    param(
+        "pedal",
+        1.0,
+        "brake pedal in (0, 1]: 1 is the brakes' full pressure (full braking)",
+    ),
+    param("pedal_rise_s", 0.1, "time the pedal takes to reach `pedal`"),
+    param("brake_time_s", 0.5, "time the pedal starts to move"),
+];
 const MU_SPLIT_BRAKING: &[Param] = &[
     param("mu_high", 0.9, "friction on the left"),
     param("mu_low", 0.1, "friction on the right"),
@@ -175,11 +192,17 @@ const MU_SPLIT_BRAKING: &[Param] = &[
         "the split line's offset from the centreline, left positive (the Table A1 rear wheel runs at y = 0)",
     ),
     param(
-        "deceleration_mps2",
-        1.5,
-        "deceleration of the speed reference",
+        "pedal",
+        1.0,
+        "brake pedal in (0, 1]: 1 is the brakes' full pressure (ISO 14512: to the ABS or locking limit)",
     ),
-    param("brake_time_s", 0.5, "time braking starts"),
+    param("pedal_rise_s", 0.1, "time the pedal takes to reach `pedal`"),
+    param("brake_time_s", 0.5, "time the pedal starts to move"),
+    param(
+        "yaw_window_s",
+        0.2,
+        "window after the brake onset over which the initial yaw acceleration is averaged",
+    ),
 ];
 const TIP_OVER: &[Param] = &[
     param(
@@ -225,7 +248,10 @@ impl Maneuver {
             Self::StepSteer => "ISO 7401 (step steer)",
             Self::DoubleLaneChange => "ISO 3888-2 (obstacle avoidance)",
             Self::SineWithDwell => "FMVSS 126 (sine with dwell)",
-            Self::MuSplitBraking => "μ-split straight-line braking (after ISO 14512)",
+            Self::StraightBraking => {
+                "straight-line full braking (stopping distance, after ISO 21994)"
+            }
+            Self::MuSplitBraking => "ISO 14512 (straight-line braking on μ-split)",
             Self::TipOver => "quasi-steady steer ramp to rollover",
         }
     }
@@ -236,6 +262,7 @@ impl Maneuver {
             Self::StepSteer => STEP_STEER,
             Self::DoubleLaneChange => DOUBLE_LANE_CHANGE,
             Self::SineWithDwell => SINE_WITH_DWELL,
+            Self::StraightBraking => STRAIGHT_BRAKING,
             Self::MuSplitBraking => MU_SPLIT_BRAKING,
             Self::TipOver => TIP_OVER,
         }
@@ -247,6 +274,8 @@ impl Maneuver {
             // ISO 4138 steps the speed; this is unused.
             Self::ConstantRadius => 0.0,
             Self::StepSteer | Self::MuSplitBraking => 20.0,
+            // ISO 21994: 100 km/h.
+            Self::StraightBraking => 100.0 / 3.6,
             // ISO 3888-2 and FMVSS 126: 80 km/h.
             Self::DoubleLaneChange | Self::SineWithDwell => 80.0 / 3.6,
             Self::TipOver => 15.0,
@@ -325,7 +354,9 @@ impl Ctx {
         let vehicle = absolute(&req.vehicle)?;
         let params_file = req.params.as_deref().map(absolute).transpose()?;
         let model = VehicleModel::load(&vehicle, params_file.as_deref())?;
-        if !model.wheels.iter().any(|w| w.steer_joint.is_some()) {
+        if req.maneuver != Maneuver::StraightBraking
+            && !model.wheels.iter().any(|w| w.steer_joint.is_some())
+        {
             return Err(AppError::Usage(format!(
                 "{}: no wheel has a steer_joint, and the manoeuvre {} steers",
                 vehicle.display(),
@@ -348,9 +379,12 @@ impl Ctx {
                     let v: f64 = value.trim().parse().map_err(|_| {
                         AppError::Usage(format!("--set {set}: {key} must be a number"))
                     })?;
-                    if !(v.is_finite() && (v > 0.0 || key == "split_y_m")) {
+                    if !(v.is_finite() && (v > 0.0 || key == "split_y_m"))
+                        || (key == "pedal" && v > 1.0)
+                    {
                         return Err(AppError::Usage(format!(
-                            "--set {set}: {key} must be a finite number > 0"
+                            "--set {set}: {key} must be a finite number > 0{}",
+                            if key == "pedal" { " and at most 1" } else { "" }
                         )));
                     }
                     values.insert(p.name, v);
@@ -510,7 +544,7 @@ impl Ctx {
 
 /// Top-level scenario keys (a `--set` of any other key without a dot is a mistyped manoeuvre
 /// parameter).
-const SCENARIO_KEYS: [&str; 20] = [
+const SCENARIO_KEYS: [&str; 21] = [
     "name",
     "vehicle",
     "params",
@@ -531,6 +565,7 @@ const SCENARIO_KEYS: [&str; 20] = [
     "surface",
     "driver",
     "steering",
+    "braking",
 ];
 
 /// A manoeuvre checked against its vehicle and parameters, ready to run.
@@ -557,6 +592,7 @@ fn run(mut ctx: Ctx) -> Result<Value, AppError> {
         Maneuver::StepSteer => step_steer(ctx)?,
         Maneuver::DoubleLaneChange => double_lane_change(ctx)?,
         Maneuver::SineWithDwell => sine_with_dwell(ctx)?,
+        Maneuver::StraightBraking => straight_braking(ctx)?,
         Maneuver::MuSplitBraking => mu_split_braking(ctx)?,
         Maneuver::TipOver => tip_over(ctx)?,
     };
@@ -1165,95 +1201,70 @@ fn sine_with_dwell(ctx: &mut Ctx) -> Result<Value, AppError> {
     }
     let steer_s = metrics::sine_with_dwell_duration_s(f, dwell);
     ctx.bounded(steer_s, "frequency_hz and dwell_s")?;
-    let end_of_steer = t0 + steer_s;
-    let duration = end_of_steer + 2.0;
-    // The steer crosses zero into its second half-wave (the reversal) half a period in.
-    let reversal = t0 + 0.5 / f;
-    let mut series = Vec::new();
-    let mut ended: Option<String> = None;
-    let mut last: Option<(RunData, f64)> = None;
-    for (factor, amplitude) in amplitudes {
-        let n = (steer_s / 0.005).ceil() as usize;
-        let mut points = vec![(0.0, 0.0)];
-        points.extend((0..=n).map(|k| {
-            let s = steer_s * k as f64 / n as f64;
-            (t0 + s, metrics::sine_with_dwell_rad(s, amplitude, f, dwell))
-        }));
-        let body = format!(
-            "\n[reference]\npoints = [[0.0, {v}]]\n\n[controller]\nkind = \"coast\"\n{}",
-            open_loop_driver()
-        );
-        let scenario = ctx.scenario(duration, v, &body)?;
-        let name = factor.map_or("sine_with_dwell".into(), |f| {
-            format!("sine_with_dwell_{f:.1}")
-        });
-        let run = ctx.run(Some(&name), scenario, &[("steer.csv", steer_csv(&points))])?;
-        if let Some(reason) = &run.stop_reason {
-            ctx.physical_unless_rollover(&run, &name)?;
-            ended = Some(format!("{name}: {reason}"));
-            last = Some((run, amplitude));
-            break;
-        }
-        let t = run.col("t_s")?;
-        let r = run.col("yaw_rate_radps")?;
-        let y = run.col("y_m")?;
-        // The second half-wave is to the right (negative) for a first steer to the left.
-        let sign = -amplitude.signum();
-        let ratio =
-            |after: f64| metrics::yaw_rate_ratio(t, r, reversal, sign, end_of_steer + after);
-        let (r1, peak) =
-            ratio(1.0).ok_or_else(|| missing(ctx, "no yaw-rate peak after the reversal"))?;
-        let r175 = ratio(1.75).map(|p| p.0);
-        let y0 = metrics::interp(t, y, t0);
-        let displacement = metrics::interp(t, y, t0 + 1.07).zip(y0).map(|(a, b)| a - b);
-        series.push(json!({
-            "amplitude_factor": factor,
-            "amplitude_rad": amplitude,
-            "yaw_rate_ratio_1_0_s": r1,
-            "yaw_rate_ratio_1_75_s": r175,
-            "peak_yaw_rate_radps": peak,
-            "lateral_displacement_m": displacement,
-            "fmvss126_yaw_ratio_limits_met": r175.is_some_and(|x| x.abs() <= 0.20) && r1.abs() <= 0.35,
-        }));
-        last = Some((run, amplitude));
-    }
+    let timing = DwellTiming {
+        t0,
+        steer_s,
+        frequency_hz: f,
+        dwell_s: dwell,
+    };
+    let off = dwell_series(ctx, &amplitudes, &timing, false)?;
+    // With friction brakes, the same series again with ESC on (FMVSS 126 tests a vehicle
+    // with its ESC; both are shown).
+    let on = match ctx.model.brakes {
+        Some(_) => Some(dwell_series(ctx, &amplitudes, &timing, true)?),
+        None => None,
+    };
     let mut panels = Vec::new();
-    if let Some((run, amplitude)) = &last {
-        let t = run.col("t_s")?;
-        let y = run.col("y_m")?;
-        let y0 = metrics::interp(t, y, t0).unwrap_or(0.0);
-        let deg: Vec<f64> = run
-            .steer(&ctx.model)?
-            .iter()
-            .map(|d| d.to_degrees())
-            .collect();
-        let lateral: Vec<f64> = y.iter().map(|v| v - y0).collect();
-        let label = format!(
-            "amplitude {:.2}°{}",
-            amplitude.to_degrees(),
-            if run.stop_reason.is_some() {
-                " (rolled over)"
-            } else {
-                ""
-            }
-        );
+    let runs: Vec<(&str, &DwellSeries)> = std::iter::once(("ESC off", &off))
+        .chain(on.as_ref().map(|s| ("ESC on", s)))
+        .collect();
+    let last_runs: Vec<(String, &RunData, f64)> = runs
+        .iter()
+        .filter_map(|(label, s)| {
+            s.last.as_ref().map(|(run, amplitude)| {
+                let ended = if run.stop_reason.is_some() {
+                    " (rolled over)"
+                } else {
+                    ""
+                };
+                (
+                    format!("{label}, {:.2}°{ended}", amplitude.to_degrees()),
+                    run,
+                    *amplitude,
+                )
+            })
+        })
+        .collect();
+    if !last_runs.is_empty() {
+        let mut steer = Vec::new();
+        let mut yaw = Vec::new();
+        let mut lateral = Vec::new();
+        for (label, run, _) in &last_runs {
+            let t = run.col("t_s")?;
+            let y = run.col("y_m")?;
+            let y0 = metrics::interp(t, y, t0).unwrap_or(0.0);
+            let deg: Vec<f64> = run
+                .steer(&ctx.model)?
+                .iter()
+                .map(|d| d.to_degrees())
+                .collect();
+            let dy: Vec<f64> = y.iter().map(|v| v - y0).collect();
+            steer.push(curve(label, t, &deg));
+            yaw.push(curve(label, t, run.col("yaw_rate_radps")?));
+            lateral.push(curve(label, t, &dy));
+        }
         panels = vec![
             legend_at(
                 panel(
-                    "road-wheel angle",
+                    "road-wheel angle (largest amplitude run)",
                     "time [s]",
                     "mean front road-wheel angle δ [°]",
-                    vec![curve(&label, t, &deg)],
+                    steer,
                 ),
                 SeriesLabelPosition::UpperRight,
             ),
             legend_at(
-                panel(
-                    "yaw rate",
-                    "time [s]",
-                    "yaw rate r [rad/s]",
-                    vec![curve(&label, t, run.col("yaw_rate_radps")?)],
-                ),
+                panel("yaw rate", "time [s]", "yaw rate r [rad/s]", yaw),
                 SeriesLabelPosition::UpperRight,
             ),
             legend_at(
@@ -1261,7 +1272,7 @@ fn sine_with_dwell(ctx: &mut Ctx) -> Result<Value, AppError> {
                     "lateral displacement of the COG",
                     "time [s]",
                     "y − y(BOS) [m]",
-                    vec![curve(&label, t, &lateral)],
+                    lateral,
                 ),
                 SeriesLabelPosition::UpperLeft,
             ),
@@ -1275,85 +1286,465 @@ fn sine_with_dwell(ctx: &mut Ctx) -> Result<Value, AppError> {
             panels,
         )?;
     }
-    let worst = series.last().cloned();
+    let worst = off.series.last().cloned();
     Ok(json!({
         "largest_amplitude_run": worst,
-        "series": series,
-        "series_ended_by": ended,
+        "series": off.series,
+        "series_ended_by": off.ended,
+        "fmvss126_yaw_ratio_limits_met": off.all_met(),
+        "with_esc": on.as_ref().map(|s| json!({
+            "largest_amplitude_run": s.series.last(),
+            "series": s.series,
+            "series_ended_by": s.ended,
+            "fmvss126_yaw_ratio_limits_met": s.all_met(),
+        })),
         "reference_angle_rad": reference,
         "reference_ay_mps2": reference_ay,
         "reference_is_0_3_g": reference_ay.map(|a| a >= target),
         "slowly_increasing_steer_peak_ay_mps2": sis_peak_ay,
         "beginning_of_steer_s": t0,
-        "end_of_steer_s": end_of_steer,
+        "end_of_steer_s": t0 + steer_s,
     }))
 }
 
-/// Braking in a straight line from the speed at `deceleration_mps2` (the speed reference) on
-/// μ-split: μ_high to the left of the line y = `split_y_m`, μ_low to its right. The motors
-/// brake (the model has no friction brakes and no ABS), under the scenario's controller
-/// (default the paper's Method 4, `--set controller.method=...` or `controller.kind=...` for
-/// another). Run with a lane-keeping driver and with the steering held straight.
+/// When and how the sine with dwell steers.
+struct DwellTiming {
+    /// Beginning of steer, s.
+    t0: f64,
+    /// Length of the steer, s.
+    steer_s: f64,
+    frequency_hz: f64,
+    dwell_s: f64,
+}
+
+/// One FMVSS 126 series: each amplitude's metrics, what ended it early, its last run.
+struct DwellSeries {
+    series: Vec<Value>,
+    ended: Option<String>,
+    last: Option<(RunData, f64)>,
+}
+
+impl DwellSeries {
+    /// Whether every run of the series met both yaw-rate-ratio limits (None: no run).
+    fn all_met(&self) -> Option<bool> {
+        (!self.series.is_empty()).then(|| {
+            self.series
+                .iter()
+                .all(|r| r["fmvss126_yaw_ratio_limits_met"] == json!(true))
+        })
+    }
+}
+
+/// Runs the sine with dwell at each amplitude (coasting, FMVSS 126's released throttle), with
+/// ESC on or off, until one leaves physics (a rollover ends the series). A run whose yaw rate
+/// never reverses (the vehicle ploughs on) has no peak to take the ratios of: reported so,
+/// with the limits not met.
+fn dwell_series(
+    ctx: &mut Ctx,
+    amplitudes: &[(Option<f64>, f64)],
+    timing: &DwellTiming,
+    esc: bool,
+) -> Result<DwellSeries, AppError> {
+    let v = ctx.speed_mps;
+    let DwellTiming {
+        t0,
+        steer_s,
+        frequency_hz: f,
+        dwell_s: dwell,
+    } = *timing;
+    let end_of_steer = t0 + steer_s;
+    let duration = end_of_steer + 2.0;
+    // The steer crosses zero into its second half-wave (the reversal) half a period in.
+    let reversal = t0 + 0.5 / f;
+    let mut out = DwellSeries {
+        series: Vec::new(),
+        ended: None,
+        last: None,
+    };
+    for &(factor, amplitude) in amplitudes {
+        let n = (steer_s / 0.005).ceil() as usize;
+        let mut points = vec![(0.0, 0.0)];
+        points.extend((0..=n).map(|k| {
+            let s = steer_s * k as f64 / n as f64;
+            (t0 + s, metrics::sine_with_dwell_rad(s, amplitude, f, dwell))
+        }));
+        let esc_table = if esc {
+            "\n[braking.esc]\nenabled = true\n"
+        } else {
+            ""
+        };
+        let body = format!(
+            "\n[reference]\npoints = [[0.0, {v}]]\n\n[controller]\nkind = \"coast\"\n{}{esc_table}",
+            open_loop_driver()
+        );
+        let scenario = ctx.scenario(duration, v, &body)?;
+        let name = format!(
+            "sine_with_dwell{}{}",
+            factor.map_or(String::new(), |f| format!("_{f:.1}")),
+            if esc { "_esc" } else { "" }
+        );
+        let run = ctx.run(Some(&name), scenario, &[("steer.csv", steer_csv(&points))])?;
+        if let Some(reason) = &run.stop_reason {
+            ctx.physical_unless_rollover(&run, &name)?;
+            out.ended = Some(format!("{name}: {reason}"));
+            out.last = Some((run, amplitude));
+            break;
+        }
+        let t = run.col("t_s")?;
+        let r = run.col("yaw_rate_radps")?;
+        let y = run.col("y_m")?;
+        // The second half-wave is to the right (negative) for a first steer to the left.
+        let sign = -amplitude.signum();
+        let ratio =
+            |after: f64| metrics::yaw_rate_ratio(t, r, reversal, sign, end_of_steer + after);
+        let r1 = ratio(1.0);
+        let r175 = ratio(1.75).map(|p| p.0);
+        let y0 = metrics::interp(t, y, t0);
+        let displacement = metrics::interp(t, y, t0 + 1.07).zip(y0).map(|(a, b)| a - b);
+        out.series.push(json!({
+            "amplitude_factor": factor,
+            "amplitude_rad": amplitude,
+            "esc": esc,
+            "yaw_rate_ratio_1_0_s": r1.map(|p| p.0),
+            "yaw_rate_ratio_1_75_s": r175,
+            "peak_yaw_rate_radps": r1.map(|p| p.1),
+            "no_yaw_rate_reversal": r1.is_none(),
+            "lateral_displacement_m": displacement,
+            "fmvss126_yaw_ratio_limits_met": r1.is_some_and(|p| p.0.abs() <= 0.35)
+                && r175.is_some_and(|x| x.abs() <= 0.20),
+        }));
+        out.last = Some((run, amplitude));
+    }
+    Ok(out)
+}
+
+/// `[braking]` with the pedal rising linearly from `brake_time_s` to `pedal` in `pedal_rise_s`,
+/// ABS on or off.
+fn pedal_braking(ctx: &Ctx, abs: bool) -> String {
+    let (tb, rise, pedal) = (ctx.p("brake_time_s"), ctx.p("pedal_rise_s"), ctx.p("pedal"));
+    format!(
+        "\n[braking]\npedal = [[0.0, 0.0], [{tb}, 0.0], [{}, {pedal}]]\n\n[braking.abs]\nenabled = {abs}\n",
+        tb + rise
+    )
+}
+
+/// A run long enough to stop from `v` at half of μ g, after `brake_time_s` (a run that does
+/// not is reported as `did_not_stop`).
+fn braking_duration_s(ctx: &Ctx, v: f64, mu: f64) -> f64 {
+    ctx.p("brake_time_s") + ctx.p("pedal_rise_s") + v / (mu.max(0.05) * G_MPS2 / 2.0) + 1.5
+}
+
+/// Speed below which a braked vehicle counts as stopped, m/s.
+const STOPPED_MPS: f64 = 0.1;
+/// A wheel counts as locked while r ω is below this share of the vehicle speed (a slip beyond
+/// −95 %) for at least [`LOCKED_MIN_S`].
+const LOCKED_SPEED_SHARE: f64 = 0.05;
+/// See [`LOCKED_SPEED_SHARE`], s.
+const LOCKED_MIN_S: f64 = 0.1;
+
+/// What every braking run reports: how it ended; from the brake onset `onset_s` the stopping
+/// distance (to the first sample below [`STOPPED_MPS`]), the time to stop, the MFDD (UN ECE
+/// R13-H), the peak |slip| of each wheel and the wheels that locked (r ω below 5 % of the speed
+/// for 0.1 s), both while the speed is above 10 % of its value at the onset (the MFDD's window
+/// end; ABS lets go near standstill), the friction-brake and regenerated energy. A run that left physics,
+/// or that spun (|heading error| beyond 90°), gets its status and no metrics.
+fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppError> {
+    let t = run.col("t_s")?;
+    let heading = run.col("heading_error_rad")?;
+    let max_heading = heading.iter().map(|h| h.abs()).fold(0.0, f64::max);
+    if let Some(reason) = &run.stop_reason {
+        let status = if reason.contains("rollover") || reason.contains("pitch-over") {
+            "rollover"
+        } else {
+            "diverged"
+        };
+        return Ok(json!({ "status": status, "stop_reason": reason }));
+    }
+    if max_heading > std::f64::consts::FRAC_PI_2 {
+        let at = heading
+            .iter()
+            .position(|h| h.abs() > std::f64::consts::FRAC_PI_2)
+            .map(|i| t[i]);
+        return Ok(json!({
+            "status": "spin",
+            "stop_reason": format!("spun: heading error beyond 90° from t = {:.3} s", at.unwrap_or(f64::NAN)),
+            "max_abs_heading_error_rad": max_heading,
+        }));
+    }
+    let (vx, s_m) = (run.col("vx_mps")?, run.col("s_m")?);
+    let stop = (0..t.len()).find(|&i| t[i] >= onset_s && vx[i] < STOPPED_MPS);
+    let s0 = metrics::interp(t, s_m, onset_s);
+    let min_speed = 0.1 * metrics::interp(t, vx, onset_s).unwrap_or(0.0);
+    let mut peak_slip = serde_json::Map::new();
+    let mut locked = Vec::new();
+    for w in &ctx.model.wheels {
+        let n = w.number;
+        let slip = run.col(&format!("lambda{n}"))?;
+        let omega = run.col(&format!("omega_w{n}_radps"))?;
+        let moving = |i: usize| t[i] >= onset_s && vx[i] >= min_speed;
+        let peak = (0..t.len())
+            .filter(|&i| moving(i))
+            .map(|i| slip[i].abs())
+            .fold(0.0, f64::max);
+        peak_slip.insert(n.to_string(), json!(peak));
+        let mut since: Option<f64> = None;
+        for i in 0..t.len() {
+            let is_locked = moving(i) && (w.radius_m * omega[i]).abs() < LOCKED_SPEED_SHARE * vx[i];
+            match (is_locked, since) {
+                (true, None) => since = Some(t[i]),
+                (false, _) => since = None,
+                _ => {}
+            }
+            if let Some(t0) = since
+                && t[i] - t0 >= LOCKED_MIN_S
+            {
+                locked.push(json!({ "wheel": n, "from_s": t0 }));
+                break;
+            }
+        }
+    }
+    let last = |name: &str| -> Result<Option<f64>, AppError> {
+        Ok(run.series.col(name).ok().and_then(|c| c.last().copied()))
+    };
+    Ok(json!({
+        "status": if stop.is_some() { "complete" } else { "did_not_stop" },
+        "brake_onset_s": onset_s,
+        "speed_at_onset_mps": metrics::interp(t, vx, onset_s),
+        "stopping_distance_m": stop.zip(s0).map(|(i, s0)| s_m[i] - s0),
+        "time_to_stop_s": stop.map(|i| t[i] - onset_s),
+        "mean_deceleration_mps2": metrics::mean_fully_developed_deceleration(t, vx, s_m, onset_s),
+        "peak_slip": peak_slip,
+        "locked_wheels": locked,
+        "max_abs_heading_error_rad": max_heading,
+        "friction_brake_energy_wh": last("e_brake_wh")?,
+        "regen_energy_wh": last("e_regen_wh")?,
+    }))
+}
+
+/// Full braking in a straight line from the speed on a uniform μ (`mu`, and `mu_low`), with
+/// ABS and without: the pedal rises to `pedal` from `brake_time_s` in `pedal_rise_s` and the
+/// motors coast (only the friction brakes act), as in a stopping-distance test. The ABS
+/// efficiency is the MFDD over μ g, and without the drag's share (its mean over the MFDD
+/// window over the mass), which on a low μ is not small.
+fn straight_braking(ctx: &mut Ctx) -> Result<Value, AppError> {
+    let v = ctx.speed_mps;
+    let tb = ctx.p("brake_time_s");
+    let mut results = serde_json::Map::new();
+    let mut speed_curves = Vec::new();
+    let mut slip_curves = Vec::new();
+    for (surface, mu) in [("high_mu", ctx.p("mu")), ("low_mu", ctx.p("mu_low"))] {
+        for abs in [true, false] {
+            let name = format!("{surface}_{}", if abs { "abs" } else { "no_abs" });
+            let body = format!(
+                "\n[reference]\npoints = [[0.0, {v}]]\n\n[controller]\nkind = \"coast\"\n\n[friction]\nmu = {mu}\n{}",
+                pedal_braking(ctx, abs)
+            );
+            let scenario = ctx.scenario(braking_duration_s(ctx, v, mu), v, &body)?;
+            let run = ctx.run(Some(&name), scenario, &[])?;
+            let mut m = braking_metrics(ctx, &run, tb)?;
+            let mfdd = m["mean_deceleration_mps2"].as_f64();
+            // The drag's share of the MFDD: its mean over the window, where v² falls about
+            // linearly in distance, at v² = (v_b² + v_e²)/2 with v_b = 0.8 v₀, v_e = 0.1 v₀.
+            let v_mean = m["speed_at_onset_mps"]
+                .as_f64()
+                .map(|v0| v0 * ((0.64 + 0.01) / 2.0f64).sqrt());
+            let drag = v_mean.map(|v| ctx.model.aero.drag_force_n(v) / ctx.model.total_mass_kg());
+            let mu_g = mu * ctx.model.gravity_mps2;
+            m["mu"] = json!(mu);
+            m["abs"] = json!(abs);
+            m["abs_efficiency"] = json!(mfdd.map(|d| d / mu_g));
+            m["mean_drag_deceleration_mps2"] = json!(drag);
+            m["abs_efficiency_without_drag"] = json!(mfdd.zip(drag).map(|(d, a)| (d - a) / mu_g));
+            if run.stop_reason.is_none() {
+                let t = run.col("t_s")?;
+                speed_curves.push(curve(&name, t, run.col("vx_mps")?));
+                if surface == "high_mu" && abs {
+                    // Up to the stop: at rest eq. (6)'s slip is dominated by ε.
+                    let end = m["time_to_stop_s"]
+                        .as_f64()
+                        .map_or(t.len(), |ts| t.partition_point(|x| *x <= tb + ts));
+                    for w in &ctx.model.wheels {
+                        let n = w.number;
+                        slip_curves.push(curve(
+                            &format!("wheel {n}"),
+                            &t[..end],
+                            &run.col(&format!("lambda{n}"))?[..end],
+                        ));
+                    }
+                }
+            }
+            results.insert(name, m);
+        }
+    }
+    let mut panels = vec![legend_at(
+        panel(
+            &format!("speed (pedal {} from {tb} s)", ctx.p("pedal")),
+            "time [s]",
+            "speed v_x [m/s]",
+            speed_curves,
+        ),
+        SeriesLabelPosition::UpperRight,
+    )];
+    if !slip_curves.is_empty() {
+        panels.push(panel(
+            &format!("slip with ABS, μ = {}", ctx.p("mu")),
+            "time [s]",
+            "slip ratio λ",
+            slip_curves,
+        ));
+    }
+    figure(
+        ctx,
+        1,
+        &format!("straight-line full braking from {v:.1} m/s"),
+        panels,
+    )?;
+    Ok(Value::Object(results))
+}
+
+/// ISO 14512 on μ-split: full braking (the pedal to `pedal`, by default the brakes' full
+/// pressure, so that the wheels reach the ABS or locking limit) in a straight line, μ_high to
+/// the left of the line y = `split_y_m` and μ_low to its right, with ABS and without, with a
+/// lane-keeping driver and with the steering held straight. Before the pedal the speed PI
+/// holds the speed; with the pedal down the motors do not drive.
+///
+/// The initial yaw acceleration is the mean over `yaw_window_s` from the brake onset, the
+/// first sample at which the friction-brake torque Σ τ_b exceeds the drive torque Σ G T_m; it
+/// is set beside M_z / I_z, the mean over the same window of the yaw moment of the logged
+/// longitudinal tyre forces (M_z = −Σ y_i F_x,i, y_i from the COG) and of all the tyre forces
+/// (+ Σ x_i F_y,i + Σ M_z,i) over the yaw inertia, and the largest 20 ms mean yaw acceleration
+/// in the half second after onset beside the ideal peak-braking value Σ y_i μ_i Z_i / I_z
+/// (each wheel braking at its road's friction limit under its static load; for a symmetric
+/// four-wheel car (t/2)(μ_high − μ_low) Z_side / I_z).
 fn mu_split_braking(ctx: &mut Ctx) -> Result<Value, AppError> {
     let v = ctx.speed_mps;
-    let (a, tb) = (ctx.p("deceleration_mps2"), ctx.p("brake_time_s"));
-    let t_stop = tb + v / a;
-    let duration = t_stop + 1.5;
+    let (tb, window) = (ctx.p("brake_time_s"), ctx.p("yaw_window_s"));
     let friction = format!(
         "\n[friction]\nmu = {}\n[[friction.windows]]\nregion = {{ half_plane = {{ point_m = [0.0, {}], normal = [0.0, -1.0] }} }}\nmu = {}\n",
         ctx.p("mu_high"),
         ctx.p("split_y_m"),
         ctx.p("mu_low")
     );
+    let cog = ctx.model.cog_cs();
+    let y: Vec<f64> = ctx
+        .model
+        .wheels
+        .iter()
+        .map(|w| w.centre_cs.y - cog.y)
+        .collect();
+    let x: Vec<f64> = ctx
+        .model
+        .wheels
+        .iter()
+        .map(|w| w.centre_cs.x - cog.x)
+        .collect();
+    let statics = ctx.model.static_wheel_loads_n();
+    let iz = ctx.model.yaw_inertia_kgm2();
     let mut results = serde_json::Map::new();
     let mut panels_r = Vec::new();
     let mut panels_e = Vec::new();
-    for (name, driver) in [
-        ("lane_keeping", "\n[driver]\nkind = \"lane_keeping\"\n"),
-        ("no_driver", ""),
-    ] {
-        let body = format!(
-            "\n[reference]\npoints = [[0.0, {v}], [{tb}, {v}], [{t_stop}, 0.0]]\n\n[controller]\nkind = \"ems\"\nmethod = \"m4\"\n{friction}{driver}"
-        );
-        let scenario = ctx.scenario(duration, v, &body)?;
-        let run = ctx.run(Some(name), scenario, &[])?;
-        ctx.physical(&run, name)?;
-        let t = run.col("t_s")?;
-        let r = run.col("yaw_rate_radps")?;
-        let yaw_acc = metrics::mean_rate(t, r, tb, 0.05);
-        let (vx, s_m) = (run.col("vx_mps")?, run.col("s_m")?);
-        let mfdd = metrics::mean_fully_developed_deceleration(t, vx, s_m, tb);
-        // From the start of braking to the first sample at rest (below 0.1 m/s).
-        let stopping_distance_m = (0..t.len())
-            .find(|&i| t[i] >= tb && vx[i] < 0.1)
-            .zip(metrics::interp(t, s_m, tb))
-            .map(|(i, s0)| s_m[i] - s0);
-        let e = run.col("lateral_error_m")?;
-        let e_max = e.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        let yaw = run.col("yaw_rad")?;
-        results.insert(
-            name.to_string(),
-            json!({
-                "initial_yaw_acceleration_radps2": yaw_acc,
-                "mean_deceleration_mps2": mfdd,
-                "max_lateral_deviation_m": e_max,
-                "final_lateral_deviation_m": e.last(),
-                "final_yaw_rad": yaw.last(),
-                "max_abs_yaw_rad": yaw.iter().map(|x| x.abs()).fold(0.0, f64::max),
-                "stopping_distance_m": stopping_distance_m,
-            }),
-        );
-        panels_r.push(curve(name, t, r));
-        panels_e.push(curve(name, t, e));
+    for abs in [true, false] {
+        for (driver_name, driver) in [
+            ("lane_keeping", "\n[driver]\nkind = \"lane_keeping\"\n"),
+            ("no_driver", ""),
+        ] {
+            let name = format!("{}_{driver_name}", if abs { "abs" } else { "no_abs" });
+            let body = format!(
+                "{}{friction}{driver}{}",
+                held_speed(v),
+                pedal_braking(ctx, abs)
+            );
+            let duration = braking_duration_s(ctx, v, 0.5 * (ctx.p("mu_high") + ctx.p("mu_low")));
+            let scenario = ctx.scenario(duration, v, &body)?;
+            let run = ctx.run(Some(&name), scenario, &[])?;
+            let t = run.col("t_s")?;
+            // The brake onset: friction-brake torque above the drive torque.
+            let column_sum = |names: &dyn Fn(usize) -> String, scale: &dyn Fn(usize) -> f64| {
+                let cols: Vec<(&[f64], f64)> = ctx
+                    .model
+                    .wheels
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, w)| {
+                        run.series.col(&names(w.number)).ok().map(|c| (c, scale(i)))
+                    })
+                    .collect();
+                (0..t.len())
+                    .map(|k| cols.iter().map(|(c, g)| c[k] * g).sum::<f64>())
+                    .collect::<Vec<f64>>()
+            };
+            let brake = column_sum(&|n| format!("tb{n}_nm"), &|_| 1.0);
+            let drive = column_sum(&|n| format!("torque_m{n}_nm"), &|i| {
+                ctx.model.wheels[i].gear_ratio
+            });
+            let onset = (0..t.len())
+                .find(|&k| t[k] >= tb && brake[k] > drive[k])
+                .map_or(tb, |k| t[k]);
+            let mut m = braking_metrics(ctx, &run, onset)?;
+            m["abs"] = json!(abs);
+            m["driver"] = json!(driver_name);
+            if run.stop_reason.is_none() && m["status"] != "spin" {
+                let r = run.col("yaw_rate_radps")?;
+                let fx_moment = column_sum(&|n| format!("fx{n}_n"), &|i| -y[i]);
+                let fy_moment = column_sum(&|n| format!("fy{n}_n"), &|i| x[i]);
+                let aligning = column_sum(&|n| format!("mz{n}_nm"), &|_| 1.0);
+                let tyre_moment: Vec<f64> = (0..t.len())
+                    .map(|k| fx_moment[k] + fy_moment[k] + aligning[k])
+                    .collect();
+                // The largest mean yaw acceleration over 20 ms in the half second after onset.
+                let peak_accel = (0..t.len())
+                    .filter(|&k| t[k] >= onset && t[k] + 0.02 <= onset + 0.5)
+                    .filter_map(|k| metrics::mean_rate(t, r, t[k], 0.02))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let mu_at_onset: Vec<f64> = ctx
+                    .model
+                    .wheels
+                    .iter()
+                    .map(|w| {
+                        run.col(&format!("mu{}", w.number))
+                            .ok()
+                            .and_then(|c| metrics::interp(t, c, onset))
+                            .unwrap_or(f64::NAN)
+                    })
+                    .collect();
+                let ideal: f64 = (0..y.len())
+                    .map(|i| y[i] * mu_at_onset[i] * statics[i])
+                    .sum();
+                let e = run.col("lateral_error_m")?;
+                let steer = run.col("steer_cmd_rad")?;
+                m["initial_yaw_acceleration_radps2"] =
+                    json!(metrics::mean_rate(t, r, onset, window));
+                let over_iz = |moment: &[f64]| {
+                    metrics::mean_over(t, moment, onset, onset + window).map(|mz| mz / iz)
+                };
+                m["mz_longitudinal_over_iz_radps2"] = json!(over_iz(&fx_moment));
+                m["mz_tyres_over_iz_radps2"] = json!(over_iz(&tyre_moment));
+                m["peak_yaw_acceleration_radps2"] =
+                    json!(peak_accel.is_finite().then_some(peak_accel));
+                m["ideal_peak_yaw_acceleration_radps2"] = json!(ideal / iz);
+                m["peak_yaw_rate_radps"] = json!(r.iter().map(|x| x.abs()).fold(0.0, f64::max));
+                m["max_lateral_deviation_m"] = json!(e.iter().map(|x| x.abs()).fold(0.0, f64::max));
+                m["max_steer_rad"] = json!(steer.iter().map(|x| x.abs()).fold(0.0, f64::max));
+                m["final_yaw_rad"] = json!(run.col("yaw_rad")?.last());
+                panels_r.push(curve(&name, t, r));
+                panels_e.push(curve(&name, t, e));
+            }
+            results.insert(name, m);
+        }
     }
     figure(
         ctx,
         1,
-        &format!("μ-split braking from {v:.1} m/s, motors only"),
+        &format!(
+            "μ-split braking from {v:.1} m/s (μ {} left, {} right), pedal {}",
+            ctx.p("mu_high"),
+            ctx.p("mu_low"),
+            ctx.p("pedal")
+        ),
         vec![
             legend_at(
                 panel(
-                    &format!("yaw rate (reference {a} m/s² from {tb} s)"),
+                    &format!("yaw rate (pedal from {tb} s)"),
                     "time [s]",
                     "yaw rate [rad/s]",
                     panels_r,
@@ -1371,8 +1762,7 @@ fn mu_split_braking(ctx: &mut Ctx) -> Result<Value, AppError> {
             ),
         ],
     )?;
-    results.insert("braking_starts_s".into(), json!(tb));
-    results.insert("yaw_acceleration_window_s".into(), json!(0.05));
+    results.insert("yaw_acceleration_window_s".into(), json!(window));
     Ok(Value::Object(results))
 }
 

@@ -2,6 +2,7 @@
 //! controllers (coast, speed PI, the paper's EMS around `evsim-ems`), the steering system and
 //! the drivers. Engine-free: these build and test without rapier or bevy.
 
+pub mod braking;
 pub mod controller;
 pub mod driver;
 pub mod ems_controller;

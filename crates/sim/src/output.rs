@@ -53,6 +53,11 @@ fn steered(sim: &Simulation, i: usize) -> bool {
     sim.world().is_steerable(i)
 }
 
+/// Whether the run logs its braking (the scenario has a `[braking]` table).
+fn braked(sim: &Simulation, _: usize) -> bool {
+    sim.braking().logged()
+}
+
 /// The vehicle-level columns, in file order.
 pub const COLUMNS: &[Column] = &[
     Column {
@@ -182,6 +187,31 @@ pub const COLUMNS: &[Column] = &[
     },
 ];
 
+/// The columns of a run with a `[braking]` table, after the wheels' (and before torque
+/// vectoring's).
+pub const BRAKING_COLUMNS: &[Column] = &[
+    Column {
+        name: "pedal",
+        unit: "-",
+        value: |s| s.braking().pedal(),
+    },
+    Column {
+        name: "e_regen_wh",
+        unit: "Wh",
+        value: |s| s.state().regen_energy_j / 3600.0,
+    },
+    Column {
+        name: "e_brake_wh",
+        unit: "Wh",
+        value: |s| s.state().friction_brake_energy_j / 3600.0,
+    },
+    Column {
+        name: "esc_mz_nm",
+        unit: "N m",
+        value: |s| s.braking().esc.mz_req_nm,
+    },
+];
+
 /// The columns of a run with torque vectoring, after all the others.
 pub const VECTORING_COLUMNS: &[Column] = &[
     Column {
@@ -284,7 +314,37 @@ pub const WHEEL_COLUMNS: &[WheelColumn] = &[
         applies: steered,
         value: |s, i| s.state().wheels[i].steer_rad,
     },
+    WheelColumn {
+        name: "tb{i}_nm",
+        unit: "N m",
+        applies: braked,
+        value: |s, i| s.state().wheels[i].brake_torque_nm,
+    },
+    WheelColumn {
+        name: "p_brake{i}_w",
+        unit: "W",
+        applies: braked,
+        value: |s, i| s.state().wheels[i].brake_power_w,
+    },
+    WheelColumn {
+        name: "abs{i}",
+        unit: "-",
+        applies: braked,
+        value: |s, i| abs_phase(s, i),
+    },
 ];
+
+/// Wheel i's ABS phase as a number: 0 not limiting, 1 building, 2 holding, 3 releasing.
+fn abs_phase(sim: &Simulation, i: usize) -> f64 {
+    use evsim_control::braking::AbsPhase;
+    let w = sim.braking().abs_wheels()[i];
+    match (w.ceiling_nm, w.phase) {
+        (None, _) => 0.0,
+        (Some(_), AbsPhase::Build) => 1.0,
+        (Some(_), AbsPhase::Hold) => 2.0,
+        (Some(_), AbsPhase::Release) => 3.0,
+    }
+}
 
 const fn wheel(
     name: &'static str,
@@ -327,6 +387,14 @@ fn layout(sim: &Simulation) -> Vec<(String, ColumnRef)> {
             }
         }
     }
+    if sim.braking().logged() {
+        out.extend(
+            BRAKING_COLUMNS
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (c.name.to_string(), ColumnRef::Braking(k))),
+        );
+    }
     if sim.controller().vectoring().is_some() {
         out.extend(
             VECTORING_COLUMNS
@@ -342,6 +410,7 @@ fn layout(sim: &Simulation) -> Vec<(String, ColumnRef)> {
 enum ColumnRef {
     Vehicle(usize),
     Wheel(usize, usize),
+    Braking(usize),
     Vectoring(usize),
 }
 
@@ -587,6 +656,7 @@ impl TimeSeriesWriter {
         let values = self.layout.iter().map(|c| match *c {
             ColumnRef::Vehicle(k) => (COLUMNS[k].value)(sim),
             ColumnRef::Wheel(k, i) => (WHEEL_COLUMNS[k].value)(sim, i),
+            ColumnRef::Braking(k) => (BRAKING_COLUMNS[k].value)(sim),
             ColumnRef::Vectoring(k) => (VECTORING_COLUMNS[k].value)(sim),
         });
         match &mut self.sink {
@@ -811,6 +881,13 @@ pub struct Summary {
     pub energy_wh: f64,
     /// Energy the battery delivered, internal loss included, Wh.
     pub battery_energy_wh: f64,
+    /// Electrical energy the drives fed back, ∫ max(0, −Σ p_in) dt, Wh (runs with a
+    /// `[braking]` table).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub regen_energy_wh: Option<f64>,
+    /// Energy the friction brakes dissipated, Wh (runs with a `[braking]` table).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_brake_energy_wh: Option<f64>,
     /// Final state of charge.
     pub final_soc: f64,
     /// Distance of the COG, m.
@@ -872,6 +949,11 @@ impl Summary {
             stop_reason: sim.divergence().map(|e| e.to_string()),
             energy_wh: st.energy_in_j / 3600.0,
             battery_energy_wh: st.battery.energy_delivered_j / 3600.0,
+            regen_energy_wh: sim.braking().logged().then_some(st.regen_energy_j / 3600.0),
+            friction_brake_energy_wh: sim
+                .braking()
+                .logged()
+                .then_some(st.friction_brake_energy_j / 3600.0),
             final_soc: st.battery.soc,
             distance_m: sim.distance_m(),
             duration_s: st.t_s,

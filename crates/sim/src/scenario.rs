@@ -92,6 +92,11 @@ pub struct Scenario {
     /// Ackermann; defaults in [`SteeringConfig`]).
     #[serde(default)]
     pub steering: SteeringConfig,
+    /// Braking beyond the motors: blending, the brake pedal, ABS and ESC. Absent: the paper's
+    /// motors-only braking, and no braking columns; present (even empty), the run logs its
+    /// regenerated and friction-brake energy.
+    #[serde(default)]
+    pub braking: Option<evsim_control::braking::BrakingConfig>,
 }
 
 /// `[start]`: the COG's start on the path.
@@ -731,6 +736,9 @@ impl Scenario {
         self.surface.validate().map_err(field)?;
         self.steering.validate().map_err(field)?;
         self.controller.validate().map_err(field)?;
+        if let Some(braking) = &self.braking {
+            braking.validate().map_err(field)?;
+        }
         if let Some(start) = &self.start {
             for (name, v) in [
                 ("start.s_m", start.s_m),

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use evsim_control::braking::{Braking, WheelInputs, YawInputs};
 use evsim_control::driver::{Driver, DriverGeometry, DriverObservation};
 use evsim_control::steering::{SteerCommand, SteeredWheel, SteeringSystem};
 use evsim_control::{Controller, MotorCommand, Observation};
@@ -61,6 +62,12 @@ pub struct WheelSample {
     pub steer_rad: f64,
     /// How long the wheel has carried no load, s (0 while loaded).
     pub unloaded_s: f64,
+    /// Friction-brake torque of the step, N m, positive against forward rolling (the torque on
+    /// the wheel about its axle, negated; 0 without brakes).
+    pub brake_torque_nm: f64,
+    /// Power the friction brake dissipated in the step, −τ_b ω_w with ω_w the spin after the
+    /// step while it slips, 0 while it holds the wheel, W (≥ 0: it never drives the wheel).
+    pub brake_power_w: f64,
 }
 
 impl WheelSample {
@@ -161,8 +168,9 @@ pub struct Events {
     /// The first wheel lift: a wheel unloaded for [`WHEEL_LIFT_MIN_S`] (the time it left the
     /// ground).
     pub wheel_lift: Option<Event>,
-    /// Rollover: roll beyond [`ROLLOVER_ROLL_RAD`] relative to the road, or every wheel of one
-    /// side lifted for [`ROLLOVER_SIDE_LIFT_S`]. It ends the run.
+    /// Rollover: roll beyond [`ROLLOVER_ROLL_RAD`] relative to the road, pitch beyond it (a
+    /// pitch-over), or every wheel of one side lifted for [`ROLLOVER_SIDE_LIFT_S`]. It ends the
+    /// run.
     pub rollover: Option<Event>,
 }
 
@@ -191,6 +199,10 @@ pub struct RunState {
     pub steps_total: u64,
     /// Σ∫ p_in dt over all motors, J (regeneration negative): the paper's energy consumption.
     pub energy_in_j: f64,
+    /// ∫ max(0, −Σ p_in) dt, J: the electrical energy the drives together fed back.
+    pub regen_energy_j: f64,
+    /// Σ∫ P_brake dt over the friction brakes, J: the energy they turned into heat.
+    pub friction_brake_energy_j: f64,
     /// Battery state.
     pub battery: BatteryState,
     /// The factor s ∈ [0, 1] by which the last step scaled the currents of the drives that drew
@@ -255,6 +267,14 @@ struct Buffers {
     actuation: Actuation,
     mu: Vec<f64>,
     contacts: Vec<WheelContact>,
+    /// Per wheel, for the braking layer: loads, spins, centre speeds (measured), radii,
+    /// lateral offsets from the COG and front flags (fixed).
+    wheel_load: Vec<f64>,
+    wheel_omega: Vec<f64>,
+    wheel_centre_speed: Vec<f64>,
+    wheel_radius: Vec<f64>,
+    wheel_y_from_cog: Vec<f64>,
+    wheel_front: Vec<bool>,
 }
 
 /// A simulation in progress.
@@ -262,6 +282,7 @@ pub struct Simulation {
     model: Arc<VehicleModel>,
     world: VehicleWorld,
     controller: Controller,
+    braking: Braking,
     steering: Option<Steering>,
     reference: Reference,
     friction: FrictionMap,
@@ -299,6 +320,32 @@ impl Simulation {
         let field = |e| SimError::field(file, e);
         let controller =
             Controller::new(&s.controller, &model, s.control_period_s).map_err(field)?;
+        let braking = Braking::new(
+            s.braking.as_ref(),
+            model.brakes.as_ref(),
+            (
+                model.wheels.len(),
+                model.wheels.iter().filter(|w| w.motor.is_some()).count(),
+            ),
+            model.axle_geometry().wheelbase_m,
+            model.yaw_inertia_kgm2(),
+            model.gravity_mps2,
+        )
+        .map_err(|e| {
+            if e.reason.contains("[brakes]") {
+                SimError::invalid(
+                    &model.params_path,
+                    "brakes",
+                    "(absent)",
+                    format!(
+                        "the scenario's `{}` = {} needs them: {}",
+                        e.field, e.value, e.reason
+                    ),
+                )
+            } else {
+                SimError::field(file, e)
+            }
+        })?;
         let steering = match &s.driver {
             None => None,
             Some(config) => {
@@ -425,6 +472,7 @@ impl Simulation {
             model,
             world,
             controller,
+            braking,
             steering,
             reference: scenario.reference.clone(),
             friction: scenario.friction.clone(),
@@ -632,6 +680,12 @@ impl Simulation {
             road_mu: self.buf.mu.iter().sum::<f64>() / self.buf.mu.len().max(1) as f64,
         };
         self.controller.command(&obs, &mut self.buf.commands);
+        self.braking.shape_motor_commands(
+            self.state.t_s,
+            self.state.vx_mps,
+            &self.buf.gear,
+            &mut self.buf.commands,
+        );
         self.steer();
 
         let mut p_in_w = 0.0;
@@ -660,6 +714,9 @@ impl Simulation {
             self.buf.actuation.wheel_torque_nm[i] =
                 self.model.wheels[i].gear_ratio * self.state.wheels[i].motor.torque_nm;
         }
+        if self.braking.active() {
+            self.command_brakes(dt);
+        }
         self.world.step(
             &self.model,
             &self.buf.actuation,
@@ -669,6 +726,9 @@ impl Simulation {
 
         let st = &mut self.state;
         st.energy_in_j += p_in_w * dt;
+        if p_in_w < 0.0 {
+            st.regen_energy_j -= p_in_w * dt;
+        }
         battery::step(&self.model.battery, &mut st.battery, p_in_w, dt);
         st.books_gap_w = p_in_w - st.battery.terminal_voltage_v * st.battery.current_a;
         if st.derate_factor < 1.0 {
@@ -697,9 +757,61 @@ impl Simulation {
         }
         self.measure_chassis(dt);
         self.measure_wheels();
+        if self.braking.active() {
+            let st = &mut self.state;
+            for (sample, contact) in st.wheels.iter_mut().zip(&self.buf.contacts) {
+                sample.brake_torque_nm = -contact.brake_torque_nm;
+                // A held wheel does not slide in its brake: no work (the spin left after the
+                // step is the solver's residual).
+                sample.brake_power_w = if contact.brake_held {
+                    0.0
+                } else {
+                    -contact.brake_torque_nm * sample.state.omega_w_radps
+                };
+                st.friction_brake_energy_j += sample.brake_power_w * dt;
+            }
+        }
         self.update_stats(v_ref, vx, dt);
         self.detect_events(dt);
         self.detect_unphysical();
+    }
+
+    /// The friction brakes' capacities of this period into the actuation, from the braking
+    /// layer and the latest wheel measurements.
+    fn command_brakes(&mut self, dt: f64) {
+        for (i, w) in self.state.wheels.iter().enumerate() {
+            self.buf.wheel_load[i] = w.contact.fz_n;
+            self.buf.wheel_omega[i] = w.state.omega_w_radps;
+            self.buf.wheel_centre_speed[i] = w.state.centre_vx_mps;
+        }
+        let delivered_nm: f64 = self.buf.actuation.wheel_torque_nm.iter().sum();
+        let c = &self.state.chassis;
+        let yaw = YawInputs {
+            vx_mps: c.vx_mps,
+            steer_rad: self.state.steer_command_rad,
+            yaw_rate_radps: c.yaw_rate_radps,
+            mu: self.buf.mu.iter().sum::<f64>() / self.buf.mu.len().max(1) as f64,
+        };
+        let wheels = WheelInputs {
+            load_n: &self.buf.wheel_load,
+            radius_m: &self.buf.wheel_radius,
+            omega_radps: &self.buf.wheel_omega,
+            centre_speed_mps: &self.buf.wheel_centre_speed,
+            y_from_cog_m: &self.buf.wheel_y_from_cog,
+            front: &self.buf.wheel_front,
+        };
+        self.braking.brake_torques(
+            delivered_nm,
+            &wheels,
+            &yaw,
+            dt,
+            &mut self.buf.actuation.brake_capacity_nm,
+        );
+    }
+
+    /// The braking layer (pedal, blending, ABS, ESC).
+    pub fn braking(&self) -> &Braking {
+        &self.braking
     }
 
     /// Derates the drives to what the battery can deliver or absorb at its present SOC
@@ -868,6 +980,18 @@ impl Simulation {
             Some(format!(
                 "airborne: every wheel off the ground for {ROLLOVER_SIDE_LIFT_S} s"
             ))
+        } else if self.world.pitch_rad().abs() > ROLLOVER_ROLL_RAD {
+            // Before the roll check: pitched past 90° the roll angle is undefined.
+            Some(format!(
+                "pitch-over: pitch {:.1}° ({}; limit {:.0}°)",
+                self.world.pitch_rad().to_degrees(),
+                if self.world.pitch_rad() > 0.0 {
+                    "nose down"
+                } else {
+                    "nose up"
+                },
+                ROLLOVER_ROLL_RAD.to_degrees()
+            ))
         } else if roll.abs() > ROLLOVER_ROLL_RAD {
             Some(format!(
                 "rollover: roll {:.1}° relative to the road (limit {:.0}°)",
@@ -931,6 +1055,8 @@ fn initial_state(
         steps: 0,
         steps_total,
         energy_in_j: 0.0,
+        regen_energy_j: 0.0,
+        friction_brake_energy_j: 0.0,
         battery: BatteryState::new(&model.battery),
         derate_factor: 1.0,
         books_gap_w: 0.0,
@@ -973,6 +1099,15 @@ fn initial_state(
         actuation: Actuation::zero(n),
         mu: vec![0.0; n],
         contacts: vec![WheelContact::default(); n],
+        wheel_load: vec![0.0; n],
+        wheel_omega: vec![0.0; n],
+        wheel_centre_speed: vec![0.0; n],
+        wheel_radius: model.wheels.iter().map(|w| w.radius_m).collect(),
+        wheel_y_from_cog: {
+            let cog_y = model.cog_cs().y;
+            model.wheels.iter().map(|w| w.centre_cs.y - cog_y).collect()
+        },
+        wheel_front: model.front_wheels(),
     };
     (state, buf)
 }

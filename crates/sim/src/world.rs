@@ -193,6 +193,11 @@ pub struct WheelContact {
     pub contact_y_ws_m: f64,
     /// Road friction used.
     pub mu: f64,
+    /// Friction-brake torque on the wheel about its axle, N m (its reaction is on the
+    /// carrier): opposes the wheel's spin relative to the carrier, or holds it (0 without brakes).
+    pub brake_torque_nm: f64,
+    /// Whether the brake held the wheel to its carrier in the step (static friction).
+    pub brake_held: bool,
 }
 
 /// The one input of a world step besides the road: what the actuators apply in this control
@@ -204,6 +209,9 @@ pub struct Actuation {
     /// Road-wheel angle of each wheel's steer joint, rad, positive to the left (ignored for a
     /// wheel without one, and while the steering joints are rigid).
     pub steer_rad: Vec<f64>,
+    /// Friction-brake torque each wheel's brake can give in this period, N m (≥ 0; 0: released).
+    /// Applied by the static friction model [`evsim_vehicle::brake::stick_slip_torque_nm`].
+    pub brake_capacity_nm: Vec<f64>,
 }
 
 impl Actuation {
@@ -212,6 +220,7 @@ impl Actuation {
         Self {
             wheel_torque_nm: vec![0.0; wheels],
             steer_rad: vec![0.0; wheels],
+            brake_capacity_nm: vec![0.0; wheels],
         }
     }
 }
@@ -1027,21 +1036,32 @@ impl VehicleWorld {
                 rb.reset_torques(false);
             }
             for i in 0..model.wheels.len() {
-                contacts[i] = self.apply_wheel(model, i, wheel_torque_nm[i], mu[i], sub_dt);
+                let held = contacts[i].brake_held;
+                contacts[i] = self.apply_wheel(
+                    model,
+                    i,
+                    (wheel_torque_nm[i], actuation.brake_capacity_nm[i]),
+                    (mu[i], held),
+                    sub_dt,
+                );
             }
             self.apply_drag(model);
             self.world.step();
         }
     }
 
+    /// Tyre, rolling resistance, drive and brake torque of wheel `i` for one step: `torques` is
+    /// (drive torque G T_m, brake capacity), N m; `road` is (μ, whether the brake held the
+    /// wheel in the previous step).
     fn apply_wheel(
         &mut self,
         model: &VehicleModel,
         i: usize,
-        wheel_torque_nm: f64,
-        mu: f64,
+        torques: (f64, f64),
+        road: (f64, bool),
         dt: f64,
     ) -> WheelContact {
+        let ((wheel_torque_nm, brake_capacity_nm), (mu, held)) = (torques, road);
         let w = &model.wheels[i];
         let f = self.wheel_frame(model, i);
         let down = f.down(self.normal);
@@ -1060,6 +1080,8 @@ impl VehicleWorld {
         };
         let body = self.link_body[w.link];
         let carrier = self.carrier_body(model, i);
+        // Axial torques on the wheel other than the brake's (for its static friction model).
+        let mut axial_nm = wheel_torque_nm;
         if let Some(hit) = hit {
             let normal = hit.normal;
             let penetration = w.radius_m - hit.time_of_impact;
@@ -1071,17 +1093,21 @@ impl VehicleWorld {
                 vx_mps: f.centre_vel.dot(heading),
                 vy_mps: f.centre_vel.dot(lateral),
             };
-            let forces = self.tyres[i].step(&w.tyre, mu, fz, kin, dt);
+            let forces = self.tyres[i].step_held(&w.tyre, mu, fz, kin, dt, held);
             // Applied at the nominal contact point r below the centre: the spin torque is r F_x
             // as in eq. (2), and the pitch and roll moments act from road level.
             let point = f.centre + down * w.radius_m;
             let force = heading * forces.fx_n + lateral * forces.fy_n + normal * fz;
+            if brake_capacity_nm > 0.0 {
+                axial_nm += (point - self.com_ws(body)).cross(force).dot(f.axle);
+            }
             self.add_force_at(body, force, point);
             // Rolling resistance: a moment from the road on the wheel alone.
             let rolling =
                 rolling_resistance_moment_nm(&w.tyre, fz, w.radius_m, w.radius_m * f.omega_abs);
             if rolling != 0.0 {
                 self.world.bodies[self.bodies[body]].add_torque(f.axle * rolling, false);
+                axial_nm += rolling;
             }
             // Aligning moment (magic-formula tyre): about the contact normal, on the wheel, whose
             // joint passes it to the knuckle (a servo-held steering feels it as steering torque).
@@ -1107,12 +1133,34 @@ impl VehicleWorld {
                 dt,
             );
         }
-        // Motor torque G T_m on the wheel, its reaction on the carrier (so the body pitches).
-        let torque = f.axle * wheel_torque_nm;
+        // Motor torque G T_m and the brake's on the wheel, their reaction on the carrier (so the
+        // body pitches).
+        let mut applied_nm = wheel_torque_nm;
+        if brake_capacity_nm > 0.0 {
+            let inertia = self.axial_inertia_kgm2(body, f.axle);
+            let (brake_nm, stuck) = evsim_vehicle::brake::stick_slip_torque_nm(
+                f.omega_w,
+                inertia,
+                axial_nm,
+                brake_capacity_nm,
+                dt,
+            );
+            contact.brake_torque_nm = brake_nm;
+            contact.brake_held = stuck;
+            applied_nm += brake_nm;
+        }
+        let torque = f.axle * applied_nm;
         self.world.bodies[self.bodies[body]].add_torque(torque, false);
         self.world.bodies[self.bodies[carrier]].add_torque(-torque, false);
         self.apply_gyroscopic(w, i, &f, body, carrier);
         contact
+    }
+
+    /// Body `body`'s moment of inertia about the world axis `axis` (unit), kg m².
+    fn axial_inertia_kgm2(&self, body: usize, axis: Vector) -> f64 {
+        let rot = Matrix::from_quat(*self.world.bodies[self.bodies[body]].rotation());
+        let inertia = rot * self.props[body].inertia_ls * rot.transpose();
+        axis.dot(inertia * axis)
     }
 
     /// The gyroscopic term of Euler's equations for wheel i's body, −ω × H, as an external

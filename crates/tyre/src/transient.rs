@@ -123,6 +123,25 @@ impl TransientSlip {
         kin: ContactKinematics,
         dt_s: f64,
     ) -> TyreForces {
+        self.step_held(params, mu, fz_n, kin, dt_s, false)
+    }
+
+    /// As [`Self::step`], for a wheel whose friction brake holds it (`held`: it sticks to its
+    /// carrier). The relaxation rates of a rolling tyre, max(|r ω|, |v_x|, ε)/σ, keep the floor ε
+    /// so that the slip of a wheel rolling slowly stays defined; a patch under a wheel that does
+    /// not turn is a plain spring (Pacejka 2006's standstill model), so for a held wheel the
+    /// rates drop the floor: max(|r ω|, |v_x|)/σ_x and |v_x|/σ_y. Without that, the floor lets
+    /// the deflection leak at rate ε/σ and a braked vehicle creeps down a grade. At speed the
+    /// two are the same.
+    pub fn step_held(
+        &mut self,
+        params: &TyreParams,
+        mu: f64,
+        fz_n: f64,
+        kin: ContactKinematics,
+        dt_s: f64,
+        held: bool,
+    ) -> TyreForces {
         let ContactKinematics {
             wheel_surface_speed_mps: rw,
             vx_mps: vx,
@@ -148,10 +167,14 @@ impl TransientSlip {
         }
 
         let dt = if dt_s > 0.0 { dt_s } else { 0.0 };
-        let rate_x = rw.abs().max(vx.abs()).max(eps) / sigma_x;
-        let rate_y = vx.abs().max(eps) / sigma_y;
+        let floor = if held && dt.is_finite() { 0.0 } else { eps };
+        let rate_x = rw.abs().max(vx.abs()).max(floor) / sigma_x;
+        let rate_y = vx.abs().max(floor) / sigma_y;
         self.deflection_x_m = backward_euler_relax(self.deflection_x_m, rw - vx, rate_x, dt);
         self.deflection_y_m = backward_euler_relax(self.deflection_y_m, vy, rate_y, dt);
+        if held && rw.abs().max(vx.abs()) < eps {
+            self.cap_to_static_friction(params, mu, fz_n);
+        }
         let transient_slip_ratio = (self.deflection_x_m / sigma_x).clamp(-1.0, 1.0);
         let tan_transient_slip_angle = self.deflection_y_m / sigma_y;
 
@@ -222,6 +245,54 @@ impl TransientSlip {
 }
 
 impl TransientSlip {
+    /// A held wheel at rest (|r ω| and |v_x| below ε): the patch is a spring up to its static
+    /// friction, so each deflection is capped where its linear spring, slip stiffness over σ,
+    /// reaches the peak force: |u_x| ≤ σ_x F_x,peak / K_x, |u_y| ≤ σ_y F_y,peak / C_α. A wheel
+    /// locked in a slide ends it with the slide's slip state u_x ≈ −σ_x, which would otherwise
+    /// go on pushing the stopped vehicle at the sliding force.
+    fn cap_to_static_friction(&mut self, params: &TyreParams, mu: f64, fz_n: f64) {
+        let (peak_x, peak_y) = match &params.curves {
+            TyreCurves::Normalised {
+                longitudinal,
+                lateral,
+            } => {
+                let mu_z = mu.max(0.0) * fz_n.max(0.0);
+                (
+                    mu_z * longitudinal.peak_normalized_force(),
+                    mu_z * lateral.peak_normalized_force(),
+                )
+            }
+            TyreCurves::MagicFormula(mf) => {
+                let mu_scale = mu.max(0.0) / mf.mu_nominal;
+                if mu_scale > 0.0 {
+                    mf.coefficients.peak_forces_n(fz_n, mu_scale)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+        };
+        let cap = |u: f64, sigma: f64, peak: f64, stiffness: f64| {
+            if stiffness > 0.0 {
+                let limit = sigma * peak / stiffness;
+                u.clamp(-limit, limit)
+            } else {
+                u
+            }
+        };
+        self.deflection_x_m = cap(
+            self.deflection_x_m,
+            params.relaxation_length_x_m,
+            peak_x,
+            params.slip_stiffness_n(fz_n, mu),
+        );
+        self.deflection_y_m = cap(
+            self.deflection_y_m,
+            params.relaxation_length_y_m,
+            peak_y,
+            params.cornering_stiffness_n_per_rad(fz_n, mu),
+        );
+    }
+
     /// Energy stored in the deflected contact patch at road friction `mu` and load `fz_n`, J:
     /// Φ = μZ σ_x ∫₀^{u_x/σ_x} f_x(s) ds + μZ σ_y ∫₀^{u_y/σ_y} f_y(atan t) dt, the potential
     /// of the pure-slip forces over the deflections (Simpson's rule, 64 intervals). The storage

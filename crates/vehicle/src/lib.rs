@@ -3,6 +3,7 @@
 //! drives within their own and the battery's limits.
 
 pub mod battery;
+pub mod brake;
 pub mod derate;
 pub mod detect;
 pub mod error;
@@ -14,6 +15,7 @@ pub mod overrides;
 pub mod params;
 pub mod urdf;
 
+pub use brake::{BrakeDistribution, BrakeParams, BrakeSystem};
 pub use error::{FieldError, VehicleError};
 pub use mass::MassProps;
 pub use model::{

@@ -7,6 +7,7 @@ use evsim_tyre::TyreParams;
 use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 
 use crate::battery::BatteryParams;
+use crate::brake::BrakeSystem;
 use crate::error::{FieldError, VehicleError};
 use crate::mass::MassProps;
 use crate::motor::PmsmParams;
@@ -178,6 +179,8 @@ pub struct VehicleModel {
     pub aero: AeroParams,
     /// Battery.
     pub battery: BatteryParams,
+    /// Friction brakes, if the parameter file has them.
+    pub brakes: Option<BrakeSystem>,
     /// Gravity, m/s².
     pub gravity_mps2: f64,
     /// Movable URDF joints that are no wheel's spin or steering joint, locked at their zero:
@@ -295,7 +298,7 @@ impl VehicleModel {
             )
             .in_file(urdf_path));
         }
-        let model = Self {
+        let mut model = Self {
             name: robot.name.clone(),
             urdf_path: urdf_path.to_path_buf(),
             params_path: params_path.to_path_buf(),
@@ -303,11 +306,30 @@ impl VehicleModel {
             wheels,
             aero: params.aero,
             battery: params.battery.clone(),
+            brakes: None,
             gravity_mps2: params.gravity_mps2,
             locked_joints,
             urdf_warnings: robot.warnings.clone(),
             tyre_notes: params.notes.clone(),
         };
+        model.brakes = params.brakes.map(|b| {
+            let front = model.front_wheels();
+            BrakeSystem {
+                params: b,
+                torque_per_bar_nm: params
+                    .wheels
+                    .iter()
+                    .zip(front)
+                    .map(|(w, front)| {
+                        w.brake_torque_per_bar_nm.unwrap_or(if front {
+                            b.front_torque_per_bar_nm
+                        } else {
+                            b.rear_torque_per_bar_nm
+                        })
+                    })
+                    .collect(),
+            }
+        });
         if model.static_wheel_loads_n().iter().any(|z| *z < 0.0) {
             return Err(FieldError::new(
                 "link[chassis].inertial.origin",
@@ -365,6 +387,13 @@ impl VehicleModel {
     fn support_loads_n(&self, force_n: f64, moment_x_nm: f64, moment_y_nm: f64) -> Vec<f64> {
         let centres: Vec<Vector3<f64>> = self.wheels.iter().map(|w| w.centre_cs).collect();
         support_loads_n(&centres, force_n, moment_x_nm, moment_y_nm)
+    }
+
+    /// Whether each wheel (paper order) is ahead of the COG: a front wheel of
+    /// [`Self::axle_geometry`] and of the brakes' front gain.
+    pub fn front_wheels(&self) -> Vec<bool> {
+        let cog_x = self.cog_cs().x;
+        self.wheels.iter().map(|w| w.centre_cs.x > cog_x).collect()
     }
 
     /// Axle geometry for lateral studies: the front axle is the mean x of the wheels ahead of

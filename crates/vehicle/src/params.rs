@@ -8,6 +8,7 @@ use evsim_tyre::TyreParams;
 use serde::{Deserialize, Serialize};
 
 use crate::battery::BatteryParams;
+use crate::brake::BrakeParams;
 use crate::error::{FieldError, VehicleError, check_non_negative, check_positive};
 use crate::motor::PmsmParams;
 
@@ -78,6 +79,9 @@ pub struct VehicleParams {
     pub aero: AeroParams,
     /// Traction battery.
     pub battery: BatteryParams,
+    /// Friction brakes (none: only the motors brake, as in the paper).
+    #[serde(default)]
+    pub brakes: Option<BrakeParams>,
     /// Notes from reading the tyres' `.tir` files (ignored sections), each naming its file.
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -104,6 +108,10 @@ pub struct WheelParams {
     /// Wheel radius r in m; default: from the wheel link's cylinder, sphere or mesh.
     #[serde(default)]
     pub radius_m: Option<f64>,
+    /// This wheel's brake torque per pressure, N m/bar (default: `[brakes]`'s front or rear
+    /// gain, by the wheel's side of the COG).
+    #[serde(default)]
+    pub brake_torque_per_bar_nm: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -412,6 +420,9 @@ impl VehicleParams {
     /// Checks every value and every cross-reference between tables.
     pub fn validate(&self) -> Result<(), FieldError> {
         check_positive("gravity_mps2", self.gravity_mps2)?;
+        if let Some(b) = &self.brakes {
+            b.validate()?;
+        }
         if self.wheels.is_empty() {
             return Err(FieldError::new(
                 "wheels",
@@ -433,6 +444,16 @@ impl VehicleParams {
             check_positive(&format!("{at}.gear_ratio"), w.gear_ratio)?;
             if let Some(r) = w.radius_m {
                 check_positive(&format!("{at}.radius_m"), r)?;
+            }
+            if let Some(g) = w.brake_torque_per_bar_nm {
+                if self.brakes.is_none() {
+                    return Err(FieldError::new(
+                        format!("{at}.brake_torque_per_bar_nm"),
+                        g,
+                        "there is no [brakes] table for it to refine",
+                    ));
+                }
+                check_positive(&format!("{at}.brake_torque_per_bar_nm"), g)?;
             }
             if let Some(m) = &w.motor
                 && !self.motors.contains_key(m)
