@@ -366,3 +366,42 @@ fn bad_braking_input_names_its_field() {
         "{e}"
     );
 }
+
+/// A stop demanded at 3 m/s² from 15 m/s on μ = 0.15 (the road gives 1.4), by the motors alone.
+fn icy_regen_stop(braking: &str) -> (f64, f64) {
+    let text = format!(
+        "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 8.0\ninitial_speed_mps = 15.0\n\
+         [reference]\npoints = [[0.0, 15.0], [1.0, 15.0], [6.0, 0.0]]\n[friction]\nmu = 0.15\n\
+         [controller]\nkind = \"speed_pi\"\n[braking]\n{braking}\n"
+    );
+    let mut sim = simulation(&text).unwrap_or_else(|e| panic!("{e}"));
+    let mut peak_slip = 0.0_f64;
+    while !sim.finished() {
+        sim.step();
+        let st = sim.state();
+        if st.vx_mps > 2.0 && st.t_s > 1.5 {
+            for w in &st.wheels {
+                peak_slip = peak_slip.max(w.contact.forces.slip_ratio.abs());
+            }
+        }
+    }
+    assert!(sim.divergence().is_none(), "{:?}", sim.divergence());
+    (peak_slip, sim.state().energy_in_j)
+}
+
+#[test]
+fn the_motors_anti_lock_keeps_regenerating_wheels_rolling_on_ice() {
+    // Without it the speed PI's regenerative torque locks every wheel, and the motors then hold
+    // them locked against their copper loss, drawing energy; with it the wheels keep rolling
+    // near the slip limit and the stop regenerates.
+    let (locked_slip, locked_j) = icy_regen_stop("blending = \"regen_only\"");
+    let (slip, energy_j) = icy_regen_stop("[braking.regen_slip]\nenabled = true");
+    eprintln!(
+        "icy regen: peak slip {locked_slip:.3} → {slip:.3}, energy {locked_j:.0} → {energy_j:.0} J"
+    );
+    assert!(
+        locked_slip > 0.9 && locked_j > 0.0,
+        "{locked_slip} {locked_j}"
+    );
+    assert!(slip < 0.25 && energy_j < 0.0, "{slip} {energy_j}");
+}

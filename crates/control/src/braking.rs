@@ -179,6 +179,12 @@ mod defaults {
     pub fn yaw_buildup() -> f64 {
         0.7
     }
+    pub fn regen_release() -> f64 {
+        0.02
+    }
+    pub fn regen_recover() -> f64 {
+        0.2
+    }
     pub fn deadband() -> f64 {
         0.05
     }
@@ -222,6 +228,40 @@ impl Default for EscConfig {
     }
 }
 
+/// `[braking.regen_slip]`: the EV's own anti-lock on regeneration (beyond the paper): each
+/// motor's regenerative torque is scaled by a factor f ∈ [0, 1] that falls to 0 within
+/// `release_time_s` while the wheel's braking slip (as ABS reads it) is beyond `slip_limit`
+/// and recovers to 1 within `recover_time_s` otherwise. The motors act within a control
+/// period, far faster than a hydraulic valve, so this runs every step; with `series` the
+/// friction brakes take what it removes (so use it with ABS there).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegenSlipConfig {
+    /// On (default false).
+    #[serde(default)]
+    pub enabled: bool,
+    /// Braking slip beyond which regeneration is cut back, − (default 0.12).
+    #[serde(default = "defaults::hold_slip")]
+    pub slip_limit: f64,
+    /// Time for the factor to fall from 1 to 0, s (default 0.02).
+    #[serde(default = "defaults::regen_release")]
+    pub release_time_s: f64,
+    /// Time for it to recover from 0 to 1, s (default 0.2).
+    #[serde(default = "defaults::regen_recover")]
+    pub recover_time_s: f64,
+}
+
+impl Default for RegenSlipConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            slip_limit: defaults::hold_slip(),
+            release_time_s: defaults::regen_release(),
+            recover_time_s: defaults::regen_recover(),
+        }
+    }
+}
+
 /// `[braking]` of a scenario. Absent: `regen_only`, no pedal, no ABS, no ESC (the paper's runs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -250,6 +290,9 @@ pub struct BrakingConfig {
     /// ESC by differential braking.
     #[serde(default)]
     pub esc: EscConfig,
+    /// The motors' anti-lock on regeneration.
+    #[serde(default)]
+    pub regen_slip: RegenSlipConfig,
 }
 
 impl Default for BrakingConfig {
@@ -261,6 +304,7 @@ impl Default for BrakingConfig {
             pedal: None,
             abs: AbsConfig::default(),
             esc: EscConfig::default(),
+            regen_slip: RegenSlipConfig::default(),
         }
     }
 }
@@ -351,7 +395,11 @@ impl BrakingConfig {
             "braking.esc.understeer_gradient_rad_per_mps2",
             e.understeer_gradient_rad_per_mps2,
         )?;
-        check_non_negative("braking.esc.min_speed_mps", e.min_speed_mps)
+        check_non_negative("braking.esc.min_speed_mps", e.min_speed_mps)?;
+        let r = &self.regen_slip;
+        check_positive("braking.regen_slip.slip_limit", r.slip_limit)?;
+        check_positive("braking.regen_slip.release_time_s", r.release_time_s)?;
+        check_positive("braking.regen_slip.recover_time_s", r.recover_time_s)
     }
 
     /// The pedal at time `t_s` (0 without a pedal).
@@ -514,6 +562,8 @@ pub struct Braking {
     wheel_accel_mps2: Vec<f64>,
     /// Scratch: the demanded torque per wheel.
     demand_nm: Vec<f64>,
+    /// Each wheel's regeneration factor of [`RegenSlipConfig`].
+    regen_factor: Vec<f64>,
     /// The pedal of the current period.
     pedal: f64,
     /// The controller's braking demand of the current period (≤ 0), N m.
@@ -578,6 +628,7 @@ impl Braking {
             last_omega_radps: vec![0.0; wheels],
             wheel_accel_mps2: vec![0.0; wheels],
             demand_nm: vec![0.0; wheels],
+            regen_factor: vec![1.0; wheels],
             pedal: 0.0,
             demand_total_nm: 0.0,
             esc: EscOutput::default(),
@@ -651,6 +702,39 @@ impl Braking {
         };
         for c in commands.iter_mut() {
             c.torque_nm *= share;
+        }
+    }
+
+    /// Whether the motors' anti-lock on regeneration is on.
+    pub fn regen_slip_enabled(&self) -> bool {
+        self.config.regen_slip.enabled
+    }
+
+    /// Each wheel's regeneration factor (1: not limited).
+    pub fn regen_factors(&self) -> &[f64] {
+        &self.regen_factor
+    }
+
+    /// Step 1b, after [`Self::shape_motor_commands`]: the motors' anti-lock on regeneration
+    /// ([`RegenSlipConfig`]) scales each negative command `commands[k]` of wheel `driven[k]`.
+    pub fn limit_regen_slip(
+        &mut self,
+        driven: &[usize],
+        wheels: &WheelInputs,
+        dt_s: f64,
+        commands: &mut [MotorCommand],
+    ) {
+        let cfg = self.config.regen_slip;
+        for (c, &i) in commands.iter_mut().zip(driven) {
+            let f = &mut self.regen_factor[i];
+            *f = if abs_slip(wheels, i) < -cfg.slip_limit {
+                (*f - dt_s / cfg.release_time_s).max(0.0)
+            } else {
+                (*f + dt_s / cfg.recover_time_s).min(1.0)
+            };
+            if c.torque_nm < 0.0 {
+                c.torque_nm *= *f;
+            }
         }
     }
 
@@ -929,6 +1013,34 @@ mod tests {
         assert!((c.unwrap() - (held + 2.4)).abs() < 1e-9);
         // Below the minimum speed ABS lets go.
         assert_eq!(w.step(&cfg, 1000.0, 800.0, (-0.9, -50.0, 1.0), dt), None);
+    }
+
+    #[test]
+    fn regen_slip_control_cuts_a_locking_wheels_regeneration_and_recovers() {
+        let config = BrakingConfig {
+            regen_slip: RegenSlipConfig {
+                enabled: true,
+                ..RegenSlipConfig::default()
+            },
+            ..BrakingConfig::default()
+        };
+        let mut b = layer(config);
+        // Wheel 1 spins at 40 % slip (r ω = 12 m/s at 20 m/s), the others roll.
+        let omega = [40.0, 66.6, 66.6, 66.6];
+        let mut c = commands(-100.0);
+        b.limit_regen_slip(&[0, 1, 2, 3], &inputs(&omega), 0.001, &mut c);
+        // 1 ms of the 20 ms release: 95 % of the command left on wheel 1, all of it elsewhere.
+        assert!((c[0].torque_nm + 95.0).abs() < 1e-9 && c[1].torque_nm == -100.0);
+        for _ in 0..30 {
+            c = commands(-100.0);
+            b.limit_regen_slip(&[0, 1, 2, 3], &inputs(&omega), 0.001, &mut c);
+        }
+        assert_eq!(c[0].torque_nm, 0.0);
+        // A drive torque is never scaled, and the factor recovers over 200 ms.
+        let mut drive = commands(50.0);
+        b.limit_regen_slip(&[0, 1, 2, 3], &inputs(&[66.6; 4]), 0.001, &mut drive);
+        assert_eq!(drive[0].torque_nm, 50.0);
+        assert!((b.regen_factors()[0] - 0.005).abs() < 1e-12);
     }
 
     #[test]

@@ -267,14 +267,41 @@ struct Buffers {
     actuation: Actuation,
     mu: Vec<f64>,
     contacts: Vec<WheelContact>,
-    /// Per wheel, for the braking layer: loads, spins, centre speeds (measured), radii,
-    /// lateral offsets from the COG and front flags (fixed).
-    wheel_load: Vec<f64>,
-    wheel_omega: Vec<f64>,
-    wheel_centre_speed: Vec<f64>,
-    wheel_radius: Vec<f64>,
-    wheel_y_from_cog: Vec<f64>,
-    wheel_front: Vec<bool>,
+    /// What the braking layer reads of the wheels.
+    wheels: WheelBuffers,
+}
+
+/// Per wheel, for the braking layer: loads, spins, centre speeds (measured each period), radii,
+/// lateral offsets from the COG and front flags (fixed).
+struct WheelBuffers {
+    load: Vec<f64>,
+    omega: Vec<f64>,
+    centre_speed: Vec<f64>,
+    radius: Vec<f64>,
+    y_from_cog: Vec<f64>,
+    front: Vec<bool>,
+}
+
+impl WheelBuffers {
+    /// The latest measurements of `samples`.
+    fn fill(&mut self, samples: &[WheelSample]) {
+        for (i, w) in samples.iter().enumerate() {
+            self.load[i] = w.contact.fz_n;
+            self.omega[i] = w.state.omega_w_radps;
+            self.centre_speed[i] = w.state.centre_vx_mps;
+        }
+    }
+
+    fn inputs(&self) -> WheelInputs<'_> {
+        WheelInputs {
+            load_n: &self.load,
+            radius_m: &self.radius,
+            omega_radps: &self.omega,
+            centre_speed_mps: &self.centre_speed,
+            y_from_cog_m: &self.y_from_cog,
+            front: &self.front,
+        }
+    }
 }
 
 /// A simulation in progress.
@@ -686,6 +713,15 @@ impl Simulation {
             &self.buf.gear,
             &mut self.buf.commands,
         );
+        if self.braking.regen_slip_enabled() {
+            self.buf.wheels.fill(&self.state.wheels);
+            self.braking.limit_regen_slip(
+                &self.buf.driven,
+                &self.buf.wheels.inputs(),
+                dt,
+                &mut self.buf.commands,
+            );
+        }
         self.steer();
 
         let mut p_in_w = 0.0;
@@ -779,11 +815,7 @@ impl Simulation {
     /// The friction brakes' capacities of this period into the actuation, from the braking
     /// layer and the latest wheel measurements.
     fn command_brakes(&mut self, dt: f64) {
-        for (i, w) in self.state.wheels.iter().enumerate() {
-            self.buf.wheel_load[i] = w.contact.fz_n;
-            self.buf.wheel_omega[i] = w.state.omega_w_radps;
-            self.buf.wheel_centre_speed[i] = w.state.centre_vx_mps;
-        }
+        self.buf.wheels.fill(&self.state.wheels);
         let delivered_nm: f64 = self.buf.actuation.wheel_torque_nm.iter().sum();
         let c = &self.state.chassis;
         let yaw = YawInputs {
@@ -792,17 +824,9 @@ impl Simulation {
             yaw_rate_radps: c.yaw_rate_radps,
             mu: self.buf.mu.iter().sum::<f64>() / self.buf.mu.len().max(1) as f64,
         };
-        let wheels = WheelInputs {
-            load_n: &self.buf.wheel_load,
-            radius_m: &self.buf.wheel_radius,
-            omega_radps: &self.buf.wheel_omega,
-            centre_speed_mps: &self.buf.wheel_centre_speed,
-            y_from_cog_m: &self.buf.wheel_y_from_cog,
-            front: &self.buf.wheel_front,
-        };
         self.braking.brake_torques(
             delivered_nm,
-            &wheels,
+            &self.buf.wheels.inputs(),
             &yaw,
             dt,
             &mut self.buf.actuation.brake_capacity_nm,
@@ -1099,15 +1123,17 @@ fn initial_state(
         actuation: Actuation::zero(n),
         mu: vec![0.0; n],
         contacts: vec![WheelContact::default(); n],
-        wheel_load: vec![0.0; n],
-        wheel_omega: vec![0.0; n],
-        wheel_centre_speed: vec![0.0; n],
-        wheel_radius: model.wheels.iter().map(|w| w.radius_m).collect(),
-        wheel_y_from_cog: {
-            let cog_y = model.cog_cs().y;
-            model.wheels.iter().map(|w| w.centre_cs.y - cog_y).collect()
+        wheels: WheelBuffers {
+            load: vec![0.0; n],
+            omega: vec![0.0; n],
+            centre_speed: vec![0.0; n],
+            radius: model.wheels.iter().map(|w| w.radius_m).collect(),
+            y_from_cog: {
+                let cog_y = model.cog_cs().y;
+                model.wheels.iter().map(|w| w.centre_cs.y - cog_y).collect()
+            },
+            front: model.front_wheels(),
         },
-        wheel_front: model.front_wheels(),
     };
     (state, buf)
 }
