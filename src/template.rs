@@ -295,7 +295,7 @@ pub fn brakes_section(
          # every wheel on mu = 1.0 with 20 % to spare; front share {:.3} = (l_r + 0.8 h) / L, the ideal\n\
          # one at 0.8 g (clamped to [0.5, 0.9]), shared equally by the {front} wheel(s) ahead of the COG; a\n\
          # 0.05 s actuator; one pressure at every wheel (distribution = \"ideal\" shares by load).\n\
-         [brakes]\nmax_pressure_bar = {}\nfront_torque_per_bar_nm = {:.4}\nrear_torque_per_bar_nm = {:.4}\ntime_constant_s = {}\ndistribution = \"fixed\"",
+         [brakes]\nmax_pressure_bar = {:.1}\nfront_torque_per_bar_nm = {:.6e}\nrear_torque_per_bar_nm = {:.6e}\ntime_constant_s = {}\ndistribution = \"fixed\"",
         b.max_pressure_bar,
         front_nm + rear_nm,
         front_nm / (front_nm + rear_nm),
