@@ -291,10 +291,11 @@ pub fn brakes_section(
     let front_nm = front as f64 * b.front_torque_per_bar_nm * b.max_pressure_bar;
     let rear_nm = (wheels.len() - front) as f64 * b.rear_torque_per_bar_nm * b.max_pressure_bar;
     format!(
-        "# PLACEHOLDER friction brakes: full pedal ({} bar) gives 1.2 m g r = {:.1} N m in all, enough to lock\n\
-         # every wheel on mu = 1.0 with 20 % to spare; front share {:.3} = (l_r + 0.8 h) / L, the ideal\n\
-         # one at 0.8 g (clamped to [0.5, 0.9]), shared equally by the {front} wheel(s) ahead of the COG; a\n\
-         # 0.05 s actuator; one pressure at every wheel (distribution = \"ideal\" shares by load).\n\
+        "# PLACEHOLDER friction brakes: full pedal ({} bar) gives 1.2 m g r = {:.1} N m in all, 20 % more than\n\
+         # locking every wheel on mu = 1.0 takes; front share {:.3} = (l_r + 0.8 h) / L, the ideal one at 0.8 g\n\
+         # (clamped to [0.5, 0.9]; above 0.8 g the rear axle locks first), shared equally by the {front}\n\
+         # wheel(s) ahead of the COG; a 0.05 s actuator; one pressure at every wheel (distribution = \"ideal\"\n\
+         # shares by load).\n\
          [brakes]\nmax_pressure_bar = {:.1}\nfront_torque_per_bar_nm = {:.6e}\nrear_torque_per_bar_nm = {:.6e}\ntime_constant_s = {}\ndistribution = \"fixed\"",
         b.max_pressure_bar,
         front_nm + rear_nm,

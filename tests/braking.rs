@@ -46,19 +46,33 @@ const DRAG_N_PER_MPS2: f64 = 0.5 * 1.225 * 0.4 * 1.6;
 
 /// Speed and distance along the path at every step, after `onset_s`, until the vehicle has
 /// stopped (below 0.1 m/s) or the run ends; with the smallest brake power of any wheel and step.
+/// And how often a wheel's spin changed sign in a step while its brake slipped.
 struct Stop {
     samples: Vec<(f64, f64)>,
     min_brake_power_w: f64,
+    reversals: usize,
 }
 
 fn run_stop(sim: &mut Simulation, onset_s: f64) -> Stop {
     let mut samples = Vec::new();
     let mut min_brake_power_w = f64::INFINITY;
+    let mut reversals = 0;
+    let mut last: Vec<f64> = sim
+        .state()
+        .wheels
+        .iter()
+        .map(|w| w.state.omega_w_radps)
+        .collect();
     while !sim.finished() {
         sim.step();
         let st = sim.state();
-        for w in &st.wheels {
+        for (w, last) in st.wheels.iter().zip(last.iter_mut()) {
             min_brake_power_w = min_brake_power_w.min(w.brake_power_w);
+            let omega = w.state.omega_w_radps;
+            if w.brake_torque_nm != 0.0 && !w.contact.brake_held && omega * *last < 0.0 {
+                reversals += 1;
+            }
+            *last = omega;
         }
         if st.t_s >= onset_s {
             samples.push((st.vx_mps, sim.path_travelled_m()));
@@ -71,6 +85,7 @@ fn run_stop(sim: &mut Simulation, onset_s: f64) -> Stop {
     Stop {
         samples,
         min_brake_power_w,
+        reversals,
     }
 }
 
@@ -124,6 +139,7 @@ fn locked_wheels_decelerate_at_the_sliding_friction_limit() {
         "{}",
         stop.min_brake_power_w
     );
+    assert_eq!(stop.reversals, 0, "a slipping brake reversed a wheel");
 }
 
 #[test]
@@ -154,6 +170,7 @@ fn abs_stops_within_3_percent_of_the_hand_distance_at_its_measured_efficiency() 
         "{d} m vs hand {hand} m (η {eta})"
     );
     assert!(stop.min_brake_power_w >= -1e-6);
+    assert_eq!(stop.reversals, 0, "a slipping brake reversed a wheel");
 }
 
 /// The tyres' yaw moment about the COG in the chassis axes, N m: Σ (x_i F_y,i − y_i F_x,i)
@@ -404,4 +421,76 @@ fn the_motors_anti_lock_keeps_regenerating_wheels_rolling_on_ice() {
         "{locked_slip} {locked_j}"
     );
     assert!(slip < 0.25 && energy_j < 0.0, "{slip} {energy_j}");
+}
+
+#[test]
+fn abs_keeps_the_wheels_rolling_when_the_road_turns_to_ice_under_them() {
+    // Full braking with ABS from 25 m/s on μ = 0.9; from x = 20 m on, μ = 0.15. Without ABS
+    // the wheels lock; with it no wheel stays locked (r ω below 5 % of v) for 0.1 s.
+    let run = |abs: bool| {
+        let text = format!(
+            "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 12.0\ninitial_speed_mps = 25.0\n\
+             [reference]\npoints = [[0.0, 25.0]]\n[controller]\nkind = \"coast\"\n\
+             [friction]\nmu = 0.9\n[[friction.windows]]\nstart_m = 20.0\nend_m = 1000.0\nmu = 0.15\n\
+             [braking]\npedal = [[0.0, 0.0], [0.5, 0.0], [0.6, 1.0]]\n[braking.abs]\nenabled = {abs}\n"
+        );
+        let mut sim = simulation(&text).unwrap_or_else(|e| panic!("{e}"));
+        let mut locked_s = vec![0.0_f64; sim.model().wheels.len()];
+        let mut longest = 0.0_f64;
+        while !sim.finished() {
+            sim.step();
+            let st = sim.state();
+            if st.vx_mps < 3.0 {
+                break;
+            }
+            for (k, (w, m)) in st.wheels.iter().zip(&sim.model().wheels).enumerate() {
+                let locked = (m.radius_m * w.state.omega_w_radps).abs() < 0.05 * st.vx_mps;
+                locked_s[k] = if locked {
+                    locked_s[k] + sim.world().dt_s()
+                } else {
+                    0.0
+                };
+                longest = longest.max(locked_s[k]);
+            }
+        }
+        longest
+    };
+    let (with, without) = (run(true), run(false));
+    eprintln!("μ drop: longest lock {with:.3} s with ABS, {without:.3} s without");
+    assert!(with < 0.1, "locked for {with} s with ABS");
+    assert!(without > 1.0, "{without}");
+}
+
+#[test]
+fn the_brake_energy_is_the_wheels_spin_energy_and_the_tyre_work_it_absorbed() {
+    // Each wheel's spin: J ω̇ = −r F_x + τ_b (coasting, no rolling resistance in the preset), so
+    // the brakes' energy is −Δ(½ J ω²) + Σ∫ −r F_x ω dt, with J = J_w + G² J_m. An energy
+    // audit of the brake power, independent of how it is computed (a sliding brake's −τ_b ω).
+    let mut sim = braking_run(
+        20.0,
+        0.9,
+        5.0,
+        "pedal = [[0.0, 0.0], [0.5, 0.0], [0.6, 1.0]]\n[braking.abs]\nenabled = true",
+    );
+    let spin = |sim: &Simulation| -> f64 {
+        sim.model()
+            .wheels
+            .iter()
+            .zip(&sim.state().wheels)
+            .map(|(m, w)| 0.5 * m.spin_inertia_kgm2() * w.state.omega_w_radps.powi(2))
+            .sum()
+    };
+    let start = spin(&sim);
+    let mut tyre_work_j = 0.0;
+    while !sim.finished() {
+        sim.step();
+        let dt = sim.world().dt_s();
+        for (m, w) in sim.model().wheels.iter().zip(&sim.state().wheels) {
+            tyre_work_j -= m.radius_m * w.contact.forces.fx_n * w.state.omega_w_radps * dt;
+        }
+    }
+    let brake_j = sim.state().friction_brake_energy_j;
+    let audit = start - spin(&sim) + tyre_work_j;
+    eprintln!("brake energy {brake_j:.1} J, audit {audit:.1} J");
+    assert!((brake_j / audit - 1.0).abs() < 0.01, "{brake_j} vs {audit}");
 }

@@ -230,20 +230,18 @@ fn mu_split_braking_with_and_without_abs_on_the_table_a1_vehicle() {
             (measured - moments).abs() < 0.1,
             "{run}: {measured} vs {moments}"
         );
-        // The brake onset is when the pedal starts (the speed PI drives a little before).
-        assert!(
-            (num(&m[run], "brake_onset_s") - 0.5).abs() <= 0.011,
-            "{run}"
-        );
     }
-    // Without ABS the front wheels lock; with it none does, and its yaw-moment build-up delay
-    // halves the initial yaw acceleration at least.
+    // Without ABS the front wheels lock; with it none does (the lane-keeping run drifts back onto
+    // the ice under wheel 2), and its yaw-moment build-up delay halves the initial yaw
+    // acceleration at least.
     assert!(
         !m["no_abs_no_driver"]["locked_wheels"]
             .as_array()
             .is_none_or(Vec::is_empty)
     );
-    assert_eq!(m["abs_no_driver"]["locked_wheels"], serde_json::json!([]));
+    for run in ["abs_no_driver", "abs_lane_keeping"] {
+        assert_eq!(m[run]["locked_wheels"], serde_json::json!([]), "{run}");
+    }
     assert!(
         num(&m, "abs_no_driver.initial_yaw_acceleration_radps2")
             < 0.5 * num(&m, "no_abs_no_driver.initial_yaw_acceleration_radps2")

@@ -69,7 +69,7 @@ pub enum Blending {
 ///   at all (the capacity);
 /// - release, entered when the slip falls below −`release_slip`, or below −`hold_slip` while
 ///   the wheel decelerates faster than `wheel_decel_mps2`: the ceiling decays at
-///   `release_rate_per_s`;
+///   `release_rate_per_s`, times |slip| / `release_slip` where that is more than 1;
 /// - hold, entered from release once the wheel re-accelerates (r ω̇ > `reaccel_mps2`) or its
 ///   slip recovers above −`hold_slip`: the ceiling is held; back to build once the slip is above
 ///   −`hold_slip` and the wheel no longer re-accelerates.
@@ -97,7 +97,8 @@ pub struct AbsConfig {
     #[serde(default = "defaults::reaccel")]
     pub reaccel_mps2: f64,
     /// Rate the ceiling falls in release, per second (default 20): it decays exponentially with
-    /// time constant 1/20 s, as the pressure through an outlet valve.
+    /// time constant 1/20 s, as the pressure through an outlet valve, and faster by the slip
+    /// over `release_slip` when the slip is deeper (5 times at a locked wheel).
     #[serde(default = "defaults::release_rate")]
     pub release_rate_per_s: f64,
     /// Rate it rises in build, share of the torque that last locked the wheel per second
@@ -376,7 +377,14 @@ impl BrakingConfig {
                 "must be in (0, 1)",
             ));
         }
-        if a.hold_slip >= a.release_slip || a.release_slip >= 1.0 {
+        if a.release_slip >= 1.0 {
+            return Err(FieldError::new(
+                "braking.abs.release_slip",
+                a.release_slip,
+                "must be below 1 (a slip of −1 is a locked wheel)",
+            ));
+        }
+        if a.hold_slip >= a.release_slip {
             return Err(FieldError::new(
                 "braking.abs.hold_slip",
                 a.hold_slip,
@@ -477,7 +485,9 @@ impl AbsWheel {
         }
         self.ceiling_nm = match (self.phase, self.ceiling_nm) {
             (AbsPhase::Release, c) => {
-                Some(c.unwrap_or(applied_nm) * (1.0 - cfg.release_rate_per_s * dt_s).max(0.0))
+                // Faster the deeper the slip (a wheel that met ice locks at once).
+                let rate = cfg.release_rate_per_s * (slip.abs() / cfg.release_slip).max(1.0);
+                Some(c.unwrap_or(applied_nm) * (1.0 - rate * dt_s).max(0.0))
             }
             (AbsPhase::Hold, c) => Some(c.unwrap_or(applied_nm)),
             (AbsPhase::Build, Some(c)) => {
@@ -556,7 +566,10 @@ pub struct Braking {
     abs: Vec<AbsWheel>,
     /// Time since ABS began to control a front wheel, s (0 while it controls none).
     abs_front_s: f64,
-    last_omega_radps: Vec<f64>,
+    /// The torque each brake was given in the last period, N m.
+    applied_nm: Vec<f64>,
+    /// Each wheel's spin in the last period (None before the first).
+    last_omega_radps: Vec<Option<f64>>,
     /// Each wheel's circumferential acceleration r ω̇, low-passed over
     /// [`WHEEL_ACCEL_FILTER_S`], m/s².
     wheel_accel_mps2: Vec<f64>,
@@ -625,7 +638,8 @@ impl Braking {
             actuator_nm: vec![0.0; wheels],
             abs: vec![AbsWheel::default(); wheels],
             abs_front_s: 0.0,
-            last_omega_radps: vec![0.0; wheels],
+            applied_nm: vec![0.0; wheels],
+            last_omega_radps: vec![None; wheels],
             wheel_accel_mps2: vec![0.0; wheels],
             demand_nm: vec![0.0; wheels],
             regen_factor: vec![1.0; wheels],
@@ -645,11 +659,6 @@ impl Braking {
         self.logged
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &BrakingConfig {
-        &self.config
-    }
-
     /// The pedal of the current period.
     pub fn pedal(&self) -> f64 {
         self.pedal
@@ -661,13 +670,14 @@ impl Braking {
     }
 
     /// Step 1: the pedal at `t_s` cuts the drive; a braking demand D = Σ G_i T_m,i < 0 is
-    /// scaled onto the motors by the blending's share at vehicle speed `vx_mps`. `gear[k]` is
-    /// the gear of `commands[k]`. Nothing changes with `regen_only` and no pedal.
+    /// scaled onto the motors by the blending's share at vehicle speed `vx_mps` (with
+    /// `series` or `parallel`, nothing on a wheel ABS controls). `commands[k]` is wheel
+    /// `driven[k]`'s, with gear `gear[k]`. Nothing changes with `regen_only` and no pedal.
     pub fn shape_motor_commands(
         &mut self,
         t_s: f64,
         vx_mps: f64,
-        gear: &[f64],
+        (driven, gear): (&[usize], &[f64]),
         commands: &mut [MotorCommand],
     ) {
         self.pedal = self.config.pedal_at(t_s);
@@ -700,8 +710,11 @@ impl Braking {
             Blending::Series => fade,
             Blending::Parallel => self.config.parallel_regen_share * fade,
         };
-        for c in commands.iter_mut() {
-            c.torque_nm *= share;
+        for (c, &i) in commands.iter_mut().zip(driven) {
+            // While ABS controls a wheel its regeneration goes to the friction brake (which ABS
+            // modulates), as production systems do.
+            let abs_controls = self.abs[i].ceiling_nm.is_some();
+            c.torque_nm *= if abs_controls { 0.0 } else { share };
         }
     }
 
@@ -739,8 +752,7 @@ impl Braking {
     }
 
     /// Step 3: each wheel's friction-brake capacity for this period into `out`, N m, given the
-    /// wheel torque the motors delivered in total (`delivered_nm`, Σ G_i T_m,i) and the
-    /// torque each brake applied in the last period (`applied_nm`, for ABS).
+    /// wheel torque the motors delivered in total (`delivered_nm`, Σ G_i T_m,i).
     pub fn brake_torques(
         &mut self,
         delivered_nm: f64,
@@ -771,17 +783,19 @@ impl Braking {
             let capacity = brakes.capacity_nm(i);
             let command = self.demand_nm[i].min(capacity);
             self.actuator_nm[i] = brakes.actuator_step(self.actuator_nm[i], command, dt_s);
-            let raw =
-                wheels.radius_m[i] * (wheels.omega_radps[i] - self.last_omega_radps[i]) / dt_s;
-            self.last_omega_radps[i] = wheels.omega_radps[i];
+            // The first period has no earlier spin to differentiate.
+            let last = self.last_omega_radps[i].unwrap_or(wheels.omega_radps[i]);
+            let raw = wheels.radius_m[i] * (wheels.omega_radps[i] - last) / dt_s;
+            self.last_omega_radps[i] = Some(wheels.omega_radps[i]);
             let a = dt_s / (WHEEL_ACCEL_FILTER_S + dt_s);
             self.wheel_accel_mps2[i] += a * (raw - self.wheel_accel_mps2[i]);
             let accel = self.wheel_accel_mps2[i];
             let ceiling = if self.config.abs.enabled && self.actuator_nm[i] > 0.0 {
+                // ABS releases from the torque the wheel had, after the axle rules.
                 self.abs[i].step(
                     &self.config.abs,
                     capacity,
-                    self.actuator_nm[i],
+                    self.applied_nm[i].min(self.actuator_nm[i]),
                     (abs_slip(wheels, i), accel, wheels.centre_speed_mps[i]),
                     dt_s,
                 )
@@ -793,7 +807,13 @@ impl Braking {
         }
         if self.config.abs.enabled {
             self.axle_rules(&brakes, wheels, dt_s, out);
+            // The wheel's pressure is what its valves let through: the actuator starts from it
+            // when ABS lets go.
+            for (a, t) in self.actuator_nm.iter_mut().zip(out.iter()) {
+                *a = a.min(*t);
+            }
         }
+        self.applied_nm.copy_from_slice(out);
         self.brakes = Some(brakes);
     }
 
@@ -927,7 +947,7 @@ mod tests {
     fn regen_only_without_pedal_changes_nothing() {
         let mut b = layer(BrakingConfig::default());
         let mut c = commands(-100.0);
-        b.shape_motor_commands(1.0, 20.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(-100.0));
         let mut out = [1.0; 4];
         b.brake_torques(-400.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
@@ -942,7 +962,7 @@ mod tests {
         };
         let mut b = layer(config);
         let mut c = commands(-100.0);
-        b.shape_motor_commands(1.0, 20.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(-100.0));
         let mut out = [0.0; 4];
         // The motors delivered it all: no friction.
@@ -950,17 +970,17 @@ mod tests {
         assert_eq!(out, [0.0; 4]);
         // A drive demand puts nothing on the brakes.
         let mut drive = commands(50.0);
-        b.shape_motor_commands(1.0, 20.0, &[1.0; 4], &mut drive);
+        b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut drive);
         b.brake_torques(200.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
         assert_eq!(out, [0.0; 4]);
         // They delivered 100 of 400 N m: 300 on the brakes, split 2:2:1:1.
-        b.shape_motor_commands(1.0, 20.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         b.brake_torques(-100.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
         assert!((out.iter().sum::<f64>() - 300.0).abs() < 1e-9);
         assert!((out[0] - 100.0).abs() < 1e-9 && (out[3] - 50.0).abs() < 1e-9);
         // At 1 m/s half the demand is faded onto the brakes.
         let mut c = commands(-100.0);
-        b.shape_motor_commands(1.0, 1.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(1.0, 1.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert!((c[0].torque_nm + 50.0).abs() < 1e-12);
     }
 
@@ -974,10 +994,10 @@ mod tests {
         };
         let mut b = layer(config);
         let mut c = commands(-100.0);
-        b.shape_motor_commands(0.5, 20.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(0.5, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert!((c[0].torque_nm + 25.0).abs() < 1e-12);
         let mut c = commands(80.0);
-        b.shape_motor_commands(1.1, 20.0, &[1.0; 4], &mut c);
+        b.shape_motor_commands(1.1, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(0.0));
         let mut out = [0.0; 4];
         b.brake_torques(0.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
@@ -995,13 +1015,14 @@ mod tests {
         let dt = 0.001;
         // Within the slip band nothing happens.
         assert_eq!(w.step(&cfg, 1000.0, 800.0, (-0.03, -5.0, 20.0), dt), None);
-        // Slip beyond 20 %: release, decaying at 20 per second from the locking 800 N m.
+        // Slip of 25 %, beyond 20 %: release from the locking 800 N m, decaying at 20 per
+        // second times 0.25 / 0.2.
         let c = w.step(&cfg, 1000.0, 800.0, (-0.25, -30.0, 20.0), dt);
         assert_eq!(w.phase, AbsPhase::Release);
-        assert!((c.unwrap() - 784.0).abs() < 1e-9);
-        // Slip beyond 12 % while the wheel decelerates beyond 15 m/s²: still releasing.
-        let c = w.step(&cfg, 1000.0, 784.0, (-0.15, -20.0, 20.0), dt);
-        assert!((c.unwrap() - 784.0 * 0.98).abs() < 1e-9);
+        assert!((c.unwrap() - 780.0).abs() < 1e-9);
+        // Slip beyond 12 % while the wheel decelerates beyond 15 m/s²: still releasing, at 20.
+        let c = w.step(&cfg, 1000.0, 780.0, (-0.15, -20.0, 20.0), dt);
+        assert!((c.unwrap() - 780.0 * 0.98).abs() < 1e-9);
         let held = c.unwrap();
         // The wheel re-accelerates: hold.
         let c = w.step(&cfg, 1000.0, held, (-0.15, 20.0, 20.0), dt);

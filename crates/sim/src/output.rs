@@ -206,6 +206,11 @@ pub const BRAKING_COLUMNS: &[Column] = &[
         value: |s| s.state().friction_brake_energy_j / 3600.0,
     },
     Column {
+        name: "esc_r_ref_radps",
+        unit: "rad/s",
+        value: |s| s.braking().esc.r_ref_radps,
+    },
+    Column {
         name: "esc_mz_nm",
         unit: "N m",
         value: |s| s.braking().esc.mz_req_nm,

@@ -710,7 +710,7 @@ impl Simulation {
         self.braking.shape_motor_commands(
             self.state.t_s,
             self.state.vx_mps,
-            &self.buf.gear,
+            (&self.buf.driven, &self.buf.gear),
             &mut self.buf.commands,
         );
         if self.braking.regen_slip_enabled() {
@@ -1004,16 +1004,13 @@ impl Simulation {
             Some(format!(
                 "airborne: every wheel off the ground for {ROLLOVER_SIDE_LIFT_S} s"
             ))
-        } else if self.world.pitch_rad().abs() > ROLLOVER_ROLL_RAD {
+        } else if self.world.pitch_to_road_rad().abs() > ROLLOVER_ROLL_RAD {
             // Before the roll check: pitched past 90° the roll angle is undefined.
+            let pitch = self.world.pitch_to_road_rad();
             Some(format!(
-                "pitch-over: pitch {:.1}° ({}; limit {:.0}°)",
-                self.world.pitch_rad().to_degrees(),
-                if self.world.pitch_rad() > 0.0 {
-                    "nose down"
-                } else {
-                    "nose up"
-                },
+                "pitch-over: pitch {:.1}° relative to the road ({}; limit {:.0}°)",
+                pitch.to_degrees(),
+                if pitch > 0.0 { "nose down" } else { "nose up" },
                 ROLLOVER_ROLL_RAD.to_degrees()
             ))
         } else if roll.abs() > ROLLOVER_ROLL_RAD {

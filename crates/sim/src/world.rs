@@ -898,6 +898,13 @@ impl VehicleWorld {
         y.dot(self.normal).atan2(z.dot(self.normal))
     }
 
+    /// Chassis pitch relative to the road plane, rad, positive nose down.
+    pub fn pitch_to_road_rad(&self) -> f64 {
+        let x = self.world.bodies[self.bodies[0]].rotation() * Vector::X;
+        let along = self.in_road_plane(x).length();
+        (-x.dot(self.normal)).atan2(along)
+    }
+
     /// Road-wheel angle of a wheel measured from the body poses: the rotation of its spin axis
     /// about the chassis z axis from its zero-steer direction, rad, positive to the left.
     pub fn steer_angle_rad(&self, model: &VehicleModel, wheel: usize) -> f64 {

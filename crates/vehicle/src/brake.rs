@@ -60,12 +60,13 @@ impl BrakeParams {
     /// Plausible brakes for a vehicle of `mass_kg` with its COG at `cog_cs` and its wheels'
     /// centres and radii `wheels` (chassis frame, at zero joint angles): the rule of
     /// `evsim vehicle --template` and of the shipped presets.
-    /// - Full pedal gives a total torque of 1.2 m g r̄ (r̄ the mean radius), enough to lock every
-    ///   wheel on μ = 1.0 with 20 % to spare.
+    /// - Full pedal gives a total torque of 1.2 m g r̄ (r̄ the mean radius), 20 % more than
+    ///   locking every wheel on μ = 1.0 takes (the front axle's own margin is smaller, about
+    ///   10 %: its share is the 0.8 g one).
     /// - The front share is the ideal one at the design deceleration of 0.8 g,
     ///   (l_r + 0.8 h) / L, clamped to [0.5, 0.9], so that below 0.8 g the front wheels lock
-    ///   first (h the COG height over undeflected tyres, l_r and L from the mean x of the wheels
-    ///   ahead of and behind the COG).
+    ///   first and above it the rear ones (h the COG height over undeflected tyres, l_r and L
+    ///   from the mean x of the wheels ahead of and behind the COG).
     /// - 100 bar at full pedal, a 0.05 s actuator, fixed distribution.
     pub fn sized_for(
         mass_kg: f64,
