@@ -1728,6 +1728,17 @@ fn mu_split_braking(ctx: &mut Ctx) -> Result<Value, AppError> {
                 m["final_yaw_rad"] = json!(run.col("yaw_rad")?.last());
                 panels_r.push(curve(&name, t, r));
                 panels_e.push(curve(&name, t, e));
+            } else if run.stop_reason.is_none() {
+                // A spun run, drawn up to its spin.
+                let heading = run.col("heading_error_rad")?;
+                let end = heading
+                    .iter()
+                    .position(|h| h.abs() > std::f64::consts::FRAC_PI_2)
+                    .unwrap_or(t.len());
+                let label = format!("{name} (spun at {:.2} s)", t[end.min(t.len() - 1)]);
+                let (r, e) = (run.col("yaw_rate_radps")?, run.col("lateral_error_m")?);
+                panels_r.push(curve(&label, &t[..end], &r[..end]));
+                panels_e.push(curve(&label, &t[..end], &e[..end]));
             }
             results.insert(name, m);
         }
