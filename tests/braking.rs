@@ -14,21 +14,28 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// A simulation of scenario text whose paths resolve against `tests/`.
-fn simulation(text: &str) -> Result<Simulation, String> {
+/// A simulation of scenario text (after a `vehicle = ...` line `vehicle`, if given) whose
+/// paths resolve against `tests/`.
+fn simulation(text: &str, vehicle: &str) -> Result<Simulation, String> {
     let file = repo().join("tests/inline.toml");
-    let s = Scenario::from_str_at(text, Path::new(&file), &[]).map_err(|e| e.to_string())?;
+    let text = format!("{vehicle}{text}");
+    let s = Scenario::from_str_at(&text, Path::new(&file), &[]).map_err(|e| e.to_string())?;
     Simulation::new(&s).map_err(|e| e.to_string())
+}
+
+/// The same on the in-wheel-motor car.
+fn iwm(text: &str) -> Result<Simulation, String> {
+    simulation(text, "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\n")
 }
 
 /// The in-wheel-motor car at `v0` m/s on μ, coasting, with `braking` as the `[braking]` table.
 fn braking_run(v0: f64, mu: f64, duration_s: f64, braking: &str) -> Simulation {
     let text = format!(
-        "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = {duration_s}\ninitial_speed_mps = {v0}\n\
+        "duration_s = {duration_s}\ninitial_speed_mps = {v0}\n\
          [reference]\npoints = [[0.0, {v0}]]\n[friction]\nmu = {mu}\n[controller]\nkind = \"coast\"\n\
          [braking]\n{braking}\n"
     );
-    simulation(&text).unwrap_or_else(|e| panic!("{e}"))
+    iwm(&text).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// The Pacejka curve of the preset's tyre, typed from `models/four_wheel_iwm_ev.toml`:
@@ -201,11 +208,11 @@ fn mu_split_yaw_acceleration_follows_the_braking_moment() {
     // μ 0.9 on the left, 0.1 on the right; full braking from 0.5 s without ABS (so without its
     // yaw-moment build-up delay and rear select-low: each wheel brakes to its own limit), no
     // driver.
-    let text = "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 1.5\ninitial_speed_mps = 20.0\n\
+    let text = "duration_s = 1.5\ninitial_speed_mps = 20.0\n\
         [reference]\npoints = [[0.0, 20.0]]\n[controller]\nkind = \"coast\"\n\
         [friction]\nmu = 0.9\n[[friction.windows]]\nregion = { half_plane = { point_m = [0.0, -0.1], normal = [0.0, -1.0] } }\nmu = 0.1\n\
         [braking]\npedal = [[0.0, 0.0], [0.5, 0.0], [0.6, 1.0]]\n";
-    let mut sim = simulation(text).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = iwm(text).unwrap_or_else(|e| panic!("{e}"));
     let iz = sim.model().yaw_inertia_kgm2();
     let (onset, window) = (0.5, 0.2);
     let (mut r0, mut sum_moment, mut steps, mut peak_long) = (None, 0.0, 0, 0.0_f64);
@@ -244,10 +251,10 @@ fn mu_split_yaw_acceleration_follows_the_braking_moment() {
 
 #[test]
 fn the_brakes_hold_the_car_on_a_20_percent_grade_without_creep() {
-    let text = "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 65.0\n\
+    let text = "duration_s = 65.0\n\
         [surface]\ngrade_percent = 20.0\n[reference]\npoints = [[0.0, 0.0]]\n[friction]\nmu = 0.9\n\
         [controller]\nkind = \"coast\"\n[braking]\npedal = [[0.0, 1.0]]\n";
-    let mut sim = simulation(text).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = iwm(text).unwrap_or_else(|e| panic!("{e}"));
     // The car settles on its tyres' pitch mode within seconds (4 mm down the slope while the
     // pedal's pressure builds); then 60 s of hold.
     let mut at_5s = None;
@@ -274,11 +281,11 @@ fn the_brakes_hold_the_car_on_a_20_percent_grade_without_creep() {
 /// A gentle stop of the in-wheel-motor car from 12 m/s at 1 m/s², on the speed PI.
 fn gentle_stop(braking: &str) -> Simulation {
     let text = format!(
-        "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 15.0\ninitial_speed_mps = 12.0\n\
+        "duration_s = 15.0\ninitial_speed_mps = 12.0\n\
          [reference]\npoints = [[0.0, 12.0], [1.0, 12.0], [13.0, 0.0]]\n[friction]\nmu = 0.9\n\
          [controller]\nkind = \"speed_pi\"\n[braking]\n{braking}\n"
     );
-    let mut sim = simulation(&text).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = iwm(&text).unwrap_or_else(|e| panic!("{e}"));
     while !sim.finished() {
         sim.step();
     }
@@ -314,8 +321,23 @@ fn series_blending_burns_nothing_the_motors_can_take_and_the_books_close_for_eve
         parallel.state().friction_brake_energy_j,
         parallel.state().regen_energy_j,
     );
-    eprintln!("parallel: friction {p_f:.1} J, regen {p_r:.1} J");
+    // Hand: the wheels' braking energy is ½ m_eff v₀² less the drag's ∫ c v³ dt = c v₀³ T/4
+    // over the linear 12 s stop; the brakes take half of it above 2 m/s and 1 − v/4 of it
+    // below (the fade halves the motors' half), ∫₀² m_eff v (1 − v/4) dv = 4/3 m_eff instead
+    // of m_eff.
+    let m_eff = MASS_KG
+        + parallel
+            .model()
+            .wheels
+            .iter()
+            .map(|w| w.spin_inertia_kgm2() / w.radius_m.powi(2))
+            .sum::<f64>();
+    let (v0, stop_s) = (12.0_f64, 12.0);
+    let braking_j = 0.5 * m_eff * v0 * v0 - DRAG_N_PER_MPS2 * v0.powi(3) * stop_s / 4.0;
+    let hand = 0.5 * braking_j + m_eff / 3.0;
+    eprintln!("parallel: friction {p_f:.1} J (hand {hand:.1} J), regen {p_r:.1} J");
     assert!(p_f > 0.3 * series.state().regen_energy_j, "{p_f} {p_r}");
+    assert!((p_f / hand - 1.0).abs() < 0.05, "{p_f} J vs hand {hand} J");
     assert!(p_r < series.state().regen_energy_j);
 }
 
@@ -323,7 +345,7 @@ fn series_blending_burns_nothing_the_motors_can_take_and_the_books_close_for_eve
 fn bad_braking_input_names_its_field() {
     let base = |braking: &str, overrides: &str| {
         format!(
-            "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 1.0\n{overrides}\
+            "duration_s = 1.0\n{overrides}\
              [reference]\npoints = [[0.0, 0.0]]\n[friction]\nmu = 0.9\n[controller]\nkind = \"coast\"\n\
              [braking]\n{braking}\n"
         )
@@ -352,7 +374,7 @@ fn bad_braking_input_names_its_field() {
         ),
         ("blending = \"sequential\"", "", "unknown variant"),
     ] {
-        let e = match simulation(&base(braking, overrides)) {
+        let e = match iwm(&base(braking, overrides)) {
             Ok(_) => panic!("{braking} was accepted"),
             Err(e) => e,
         };
@@ -376,7 +398,7 @@ fn bad_braking_input_names_its_field() {
             model_without.display().to_string()
         ),
     );
-    let e = simulation(&text).err().unwrap_or_default();
+    let e = simulation(&text, "").err().unwrap_or_default();
     let _ = std::fs::remove_file(&model_without);
     assert!(
         e.contains("brakes") && e.contains("braking.abs.enabled"),
@@ -387,11 +409,11 @@ fn bad_braking_input_names_its_field() {
 /// A stop demanded at 3 m/s² from 15 m/s on μ = 0.15 (the road gives 1.4), by the motors alone.
 fn icy_regen_stop(braking: &str) -> (f64, f64) {
     let text = format!(
-        "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 8.0\ninitial_speed_mps = 15.0\n\
+        "duration_s = 8.0\ninitial_speed_mps = 15.0\n\
          [reference]\npoints = [[0.0, 15.0], [1.0, 15.0], [6.0, 0.0]]\n[friction]\nmu = 0.15\n\
          [controller]\nkind = \"speed_pi\"\n[braking]\n{braking}\n"
     );
-    let mut sim = simulation(&text).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = iwm(&text).unwrap_or_else(|e| panic!("{e}"));
     let mut peak_slip = 0.0_f64;
     while !sim.finished() {
         sim.step();
@@ -429,12 +451,12 @@ fn abs_keeps_the_wheels_rolling_when_the_road_turns_to_ice_under_them() {
     // the wheels lock; with it no wheel stays locked (r ω below 5 % of v) for 0.1 s.
     let run = |abs: bool| {
         let text = format!(
-            "vehicle = \"../models/four_wheel_iwm_ev.urdf\"\nduration_s = 12.0\ninitial_speed_mps = 25.0\n\
+            "duration_s = 12.0\ninitial_speed_mps = 25.0\n\
              [reference]\npoints = [[0.0, 25.0]]\n[controller]\nkind = \"coast\"\n\
              [friction]\nmu = 0.9\n[[friction.windows]]\nstart_m = 20.0\nend_m = 1000.0\nmu = 0.15\n\
              [braking]\npedal = [[0.0, 0.0], [0.5, 0.0], [0.6, 1.0]]\n[braking.abs]\nenabled = {abs}\n"
         );
-        let mut sim = simulation(&text).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = iwm(&text).unwrap_or_else(|e| panic!("{e}"));
         let mut locked_s = vec![0.0_f64; sim.model().wheels.len()];
         let mut longest = 0.0_f64;
         while !sim.finished() {

@@ -238,6 +238,14 @@ pub fn mean_fully_developed_deceleration(
     (se > sb).then(|| (vb * vb - ve * ve) / (2.0 * (se - sb)))
 }
 
+/// The first sample at which the vehicle has spun: its heading error beyond 90° (ISO 14512's
+/// braking in a straight line turned into a spin).
+pub fn first_spun(heading_error_rad: &[f64]) -> Option<usize> {
+    heading_error_rad
+        .iter()
+        .position(|h| h.abs() > std::f64::consts::FRAC_PI_2)
+}
+
 /// The first sample at which `load` is at or below zero: (time, index).
 pub fn first_unloaded(t: &[f64], load: &[f64]) -> Option<(f64, usize)> {
     load.iter().position(|&z| z <= 0.0).map(|i| (t[i], i))
@@ -311,6 +319,12 @@ pub fn cones_hit(footprint: &[Xy], poses: &[(f64, f64, f64)], cones: &[Xy]) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spin_is_the_first_heading_error_beyond_90_degrees() {
+        assert_eq!(first_spun(&[0.0, 0.5, -1.6, 3.0]), Some(2));
+        assert_eq!(first_spun(&[0.0, 1.5, -1.5]), None);
+    }
 
     fn times(dt: f64, end: f64) -> Vec<f64> {
         (0..=((end / dt).round() as usize))

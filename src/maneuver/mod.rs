@@ -1452,6 +1452,7 @@ fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppE
     let t = run.col("t_s")?;
     let heading = run.col("heading_error_rad")?;
     let max_heading = heading.iter().map(|h| h.abs()).fold(0.0, f64::max);
+    let spun = metrics::first_spun(heading);
     if let Some(reason) = &run.stop_reason {
         let status = if reason.contains("rollover") || reason.contains("pitch-over") {
             "rollover"
@@ -1460,14 +1461,10 @@ fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppE
         };
         return Ok(json!({ "status": status, "stop_reason": reason }));
     }
-    if max_heading > std::f64::consts::FRAC_PI_2 {
-        let at = heading
-            .iter()
-            .position(|h| h.abs() > std::f64::consts::FRAC_PI_2)
-            .map(|i| t[i]);
+    if let Some(i) = spun {
         return Ok(json!({
             "status": "spin",
-            "stop_reason": format!("spun: heading error beyond 90° from t = {:.3} s", at.unwrap_or(f64::NAN)),
+            "stop_reason": format!("spun: heading error beyond 90° from t = {:.3} s", t[i]),
             "max_abs_heading_error_rad": max_heading,
         }));
     }
@@ -1503,9 +1500,7 @@ fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppE
             }
         }
     }
-    let last = |name: &str| -> Result<Option<f64>, AppError> {
-        Ok(run.series.col(name).ok().and_then(|c| c.last().copied()))
-    };
+    let last = |name: &str| run.series.col(name).ok().and_then(|c| c.last().copied());
     Ok(json!({
         "status": if stop.is_some() { "complete" } else { "did_not_stop" },
         "brake_onset_s": onset_s,
@@ -1516,8 +1511,8 @@ fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppE
         "peak_slip": peak_slip,
         "locked_wheels": locked,
         "max_abs_heading_error_rad": max_heading,
-        "friction_brake_energy_wh": last("e_brake_wh")?,
-        "regen_energy_wh": last("e_regen_wh")?,
+        "friction_brake_energy_wh": last("e_brake_wh"),
+        "regen_energy_wh": last("e_regen_wh"),
     }))
 }
 
@@ -1730,11 +1725,7 @@ fn mu_split_braking(ctx: &mut Ctx) -> Result<Value, AppError> {
                 panels_e.push(curve(&name, t, e));
             } else if run.stop_reason.is_none() {
                 // A spun run, drawn up to its spin.
-                let heading = run.col("heading_error_rad")?;
-                let end = heading
-                    .iter()
-                    .position(|h| h.abs() > std::f64::consts::FRAC_PI_2)
-                    .unwrap_or(t.len());
+                let end = metrics::first_spun(run.col("heading_error_rad")?).unwrap_or(t.len());
                 let label = format!("{name} (spun at {:.2} s)", t[end.min(t.len() - 1)]);
                 let (r, e) = (run.col("yaw_rate_radps")?, run.col("lateral_error_m")?);
                 panels_r.push(curve(&label, &t[..end], &r[..end]));

@@ -311,13 +311,25 @@ impl Default for BrakingConfig {
 }
 
 impl BrakingConfig {
-    /// Whether the run uses the friction brakes at all (else it is the paper's motors-only
-    /// braking, and the brakes' columns are not logged).
+    /// The first setting that asks for friction brakes, as (field, value); None for the
+    /// paper's motors-only braking.
+    pub fn friction_brake_setting(&self) -> Option<(&'static str, String)> {
+        if self.blending != Blending::RegenOnly {
+            Some(("braking.blending", format!("{:?}", self.blending)))
+        } else if self.pedal.is_some() {
+            Some(("braking.pedal", "[...]".into()))
+        } else if self.abs.enabled {
+            Some(("braking.abs.enabled", "true".into()))
+        } else if self.esc.enabled {
+            Some(("braking.esc.enabled", "true".into()))
+        } else {
+            None
+        }
+    }
+
+    /// Whether the run uses the friction brakes at all.
     pub fn uses_friction_brakes(&self) -> bool {
-        self.blending != Blending::RegenOnly
-            || self.pedal.is_some()
-            || self.abs.enabled
-            || self.esc.enabled
+        self.friction_brake_setting().is_some()
     }
 
     /// Checks the values (field names under `braking`).
@@ -408,22 +420,6 @@ impl BrakingConfig {
         check_positive("braking.regen_slip.slip_limit", r.slip_limit)?;
         check_positive("braking.regen_slip.release_time_s", r.release_time_s)?;
         check_positive("braking.regen_slip.recover_time_s", r.recover_time_s)
-    }
-
-    /// The pedal at time `t_s` (0 without a pedal).
-    pub fn pedal_at(&self, t_s: f64) -> f64 {
-        let Some(points) = &self.pedal else {
-            return 0.0;
-        };
-        let i = points.partition_point(|p| p[0] <= t_s);
-        if i == 0 {
-            return points[0][1];
-        }
-        if i == points.len() {
-            return points[i - 1][1];
-        }
-        let ([t0, p0], [t1, p1]) = (points[i - 1], points[i]);
-        p0 + (p1 - p0) * (t_s - t0) / (t1 - t0)
     }
 }
 
@@ -557,7 +553,8 @@ pub struct Braking {
     config: BrakingConfig,
     /// Whether the scenario has a `[braking]` table (then the run logs the braking columns).
     logged: bool,
-    brakes: Option<BrakeSystem>,
+    /// The pedal's table: times, s, and pedal values (empty: no pedal).
+    pedal_table: (Vec<f64>, Vec<f64>),
     wheelbase_m: f64,
     gravity_mps2: f64,
     esc_gain_nm_per_radps: f64,
@@ -587,12 +584,12 @@ pub struct Braking {
 
 impl Braking {
     /// The layer of `config` (None: the scenario has no `[braking]`, the paper's motors-only
-    /// braking, not logged) for a vehicle with `brakes` (None: it has none, and then only
-    /// `regen_only` without pedal, ABS or ESC is possible), `wheels` wheels of which `driven`
-    /// have a motor, wheelbase L, yaw inertia I_z.
+    /// braking, not logged) for a vehicle with `wheels` wheels of which `driven` have a motor,
+    /// wheelbase L, yaw inertia I_z. Whether the vehicle has the friction brakes the config
+    /// asks for ([`BrakingConfig::friction_brake_setting`]) is the caller's to check, against
+    /// the vehicle's file.
     pub fn new(
         config: Option<&BrakingConfig>,
-        brakes: Option<&BrakeSystem>,
         (wheels, driven): (usize, usize),
         wheelbase_m: f64,
         yaw_inertia_kgm2: f64,
@@ -602,22 +599,6 @@ impl Braking {
         let default = BrakingConfig::default();
         let config = config.unwrap_or(&default);
         config.validate()?;
-        if brakes.is_none() && config.uses_friction_brakes() {
-            let what = if config.blending != Blending::RegenOnly {
-                ("braking.blending", format!("{:?}", config.blending))
-            } else if config.pedal.is_some() {
-                ("braking.pedal", "[...]".to_string())
-            } else if config.abs.enabled {
-                ("braking.abs.enabled", "true".to_string())
-            } else {
-                ("braking.esc.enabled", "true".to_string())
-            };
-            return Err(FieldError::new(
-                what.0,
-                what.1,
-                "the vehicle has no friction brakes: add a [brakes] table to its parameter file (`evsim vehicle --template` writes one)",
-            ));
-        }
         if driven == 0 && config.blending != Blending::RegenOnly {
             return Err(FieldError::new(
                 "braking.blending",
@@ -628,7 +609,7 @@ impl Braking {
         Ok(Self {
             config: config.clone(),
             logged,
-            brakes: brakes.cloned(),
+            pedal_table: config.pedal.iter().flatten().map(|[t, p]| (*t, *p)).unzip(),
             wheelbase_m,
             gravity_mps2,
             esc_gain_nm_per_radps: config
@@ -680,7 +661,7 @@ impl Braking {
         (driven, gear): (&[usize], &[f64]),
         commands: &mut [MotorCommand],
     ) {
-        self.pedal = self.config.pedal_at(t_s);
+        self.pedal = evsim_road::table::interp_held(&self.pedal_table.0, &self.pedal_table.1, t_s);
         self.demand_total_nm = 0.0;
         if !self.active() {
             return;
@@ -723,11 +704,6 @@ impl Braking {
         self.config.regen_slip.enabled
     }
 
-    /// Each wheel's regeneration factor (1: not limited).
-    pub fn regen_factors(&self) -> &[f64] {
-        &self.regen_factor
-    }
-
     /// Step 1b, after [`Self::shape_motor_commands`]: the motors' anti-lock on regeneration
     /// ([`RegenSlipConfig`]) scales each negative command `commands[k]` of wheel `driven[k]`.
     pub fn limit_regen_slip(
@@ -755,6 +731,7 @@ impl Braking {
     /// wheel torque the motors delivered in total (`delivered_nm`, Σ G_i T_m,i).
     pub fn brake_torques(
         &mut self,
+        brakes: &BrakeSystem,
         delivered_nm: f64,
         wheels: &WheelInputs,
         yaw: &YawInputs,
@@ -765,10 +742,6 @@ impl Braking {
         if !self.active() {
             return;
         }
-        // Taken out for the step (no allocation) so that ESC can update the layer's state.
-        let Some(brakes) = self.brakes.take() else {
-            return;
-        };
         // What the blending leaves of the braking demand for the friction brakes.
         let blended = if self.config.blending == Blending::RegenOnly || self.demand_total_nm >= 0.0
         {
@@ -778,7 +751,7 @@ impl Braking {
         };
         let total = blended.max(self.pedal * brakes.total_capacity_nm());
         brakes.distribute(total, wheels.load_n, wheels.radius_m, &mut self.demand_nm);
-        self.esc_step(&brakes, wheels, yaw);
+        self.esc_step(brakes, wheels, yaw);
         for (i, t) in out.iter_mut().enumerate() {
             let capacity = brakes.capacity_nm(i);
             let command = self.demand_nm[i].min(capacity);
@@ -806,7 +779,7 @@ impl Braking {
             *t = ceiling.map_or(self.actuator_nm[i], |c| self.actuator_nm[i].min(c));
         }
         if self.config.abs.enabled {
-            self.axle_rules(&brakes, wheels, dt_s, out);
+            self.axle_rules(brakes, wheels, dt_s, out);
             // The wheel's pressure is what its valves let through: the actuator starts from it
             // when ABS lets go.
             for (a, t) in self.actuator_nm.iter_mut().zip(out.iter()) {
@@ -814,7 +787,6 @@ impl Braking {
             }
         }
         self.applied_nm.copy_from_slice(out);
-        self.brakes = Some(brakes);
     }
 
     /// ABS's axle rules on the torques `out`: the front axle's yaw-moment build-up delay and
@@ -826,23 +798,25 @@ impl Braking {
         dt_s: f64,
         out: &mut [f64],
     ) {
-        let controlled = |i: usize| self.abs[i].ceiling_nm.is_some();
-        let rear: Vec<usize> = (0..out.len()).filter(|&i| !wheels.front[i]).collect();
-        if rear.iter().any(|&i| controlled(i)) {
-            let low = rear.iter().map(|&i| out[i]).fold(f64::INFINITY, f64::min);
-            for &i in &rear {
+        let n = out.len();
+        let on_axle = |front: bool| (0..n).filter(move |&i| wheels.front[i] == front);
+        let controlled = |front: bool| on_axle(front).any(|i| self.abs[i].ceiling_nm.is_some());
+        let lowest =
+            |front: bool, out: &[f64]| on_axle(front).map(|i| out[i]).fold(f64::INFINITY, f64::min);
+        if controlled(false) {
+            let low = lowest(false, out);
+            for i in on_axle(false) {
                 out[i] = low;
             }
         }
-        let front: Vec<usize> = (0..out.len()).filter(|&i| wheels.front[i]).collect();
         let buildup = self.config.abs.yaw_moment_buildup_s;
-        if buildup <= 0.0 || front.len() < 2 || !front.iter().any(|&i| controlled(i)) {
+        if buildup <= 0.0 || on_axle(true).count() < 2 || !controlled(true) {
             self.abs_front_s = 0.0;
             return;
         }
         self.abs_front_s += dt_s;
-        let low = front.iter().map(|&i| out[i]).fold(f64::INFINITY, f64::min);
-        for &i in &front {
+        let low = lowest(true, out);
+        for i in on_axle(true) {
             let allowance = brakes.capacity_nm(i) * (self.abs_front_s / buildup).min(1.0);
             out[i] = out[i].min(low + allowance);
         }
@@ -940,7 +914,7 @@ mod tests {
     }
 
     fn layer(config: BrakingConfig) -> Braking {
-        Braking::new(Some(&config), Some(&brakes()), (4, 4), 2.5, 2000.0, 9.81).unwrap()
+        Braking::new(Some(&config), (4, 4), 2.5, 2000.0, 9.81).unwrap()
     }
 
     #[test]
@@ -950,7 +924,14 @@ mod tests {
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(-100.0));
         let mut out = [1.0; 4];
-        b.brake_torques(-400.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
+        b.brake_torques(
+            &brakes(),
+            -400.0,
+            &inputs(&[60.0; 4]),
+            &STRAIGHT,
+            0.001,
+            &mut out,
+        );
         assert_eq!(out, [0.0; 4]);
     }
 
@@ -966,16 +947,37 @@ mod tests {
         assert_eq!(c, commands(-100.0));
         let mut out = [0.0; 4];
         // The motors delivered it all: no friction.
-        b.brake_torques(-400.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
+        b.brake_torques(
+            &brakes(),
+            -400.0,
+            &inputs(&[60.0; 4]),
+            &STRAIGHT,
+            0.001,
+            &mut out,
+        );
         assert_eq!(out, [0.0; 4]);
         // A drive demand puts nothing on the brakes.
         let mut drive = commands(50.0);
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut drive);
-        b.brake_torques(200.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
+        b.brake_torques(
+            &brakes(),
+            200.0,
+            &inputs(&[60.0; 4]),
+            &STRAIGHT,
+            0.001,
+            &mut out,
+        );
         assert_eq!(out, [0.0; 4]);
         // They delivered 100 of 400 N m: 300 on the brakes, split 2:2:1:1.
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
-        b.brake_torques(-100.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
+        b.brake_torques(
+            &brakes(),
+            -100.0,
+            &inputs(&[60.0; 4]),
+            &STRAIGHT,
+            0.001,
+            &mut out,
+        );
         assert!((out.iter().sum::<f64>() - 300.0).abs() < 1e-9);
         assert!((out[0] - 100.0).abs() < 1e-9 && (out[3] - 50.0).abs() < 1e-9);
         // At 1 m/s half the demand is faded onto the brakes.
@@ -1000,7 +1002,14 @@ mod tests {
         b.shape_motor_commands(1.1, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(0.0));
         let mut out = [0.0; 4];
-        b.brake_torques(0.0, &inputs(&[60.0; 4]), &STRAIGHT, 0.001, &mut out);
+        b.brake_torques(
+            &brakes(),
+            0.0,
+            &inputs(&[60.0; 4]),
+            &STRAIGHT,
+            0.001,
+            &mut out,
+        );
         // Half pedal: half of every capacity (fixed distribution).
         assert!((out[0] - 200.0).abs() < 1e-9 && (out[2] - 100.0).abs() < 1e-9);
     }
@@ -1061,7 +1070,9 @@ mod tests {
         let mut drive = commands(50.0);
         b.limit_regen_slip(&[0, 1, 2, 3], &inputs(&[66.6; 4]), 0.001, &mut drive);
         assert_eq!(drive[0].torque_nm, 50.0);
-        assert!((b.regen_factors()[0] - 0.005).abs() < 1e-12);
+        let mut c = commands(-100.0);
+        b.limit_regen_slip(&[0, 1, 2, 3], &inputs(&[66.6; 4]), 0.001, &mut c);
+        assert!((c[0].torque_nm + 100.0 * 0.01).abs() < 1e-9);
     }
 
     #[test]
@@ -1082,7 +1093,7 @@ mod tests {
             mu: 0.9,
         };
         let mut out = [0.0; 4];
-        b.brake_torques(0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
+        b.brake_torques(&brakes(), 0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
         assert_eq!(b.esc.wheel, Some(1));
         let mz = -20000.0 * (0.3 - 0.16 - 0.05);
         assert!((b.esc.mz_req_nm - mz).abs() < 1e-6);
@@ -1094,7 +1105,7 @@ mod tests {
             yaw_rate_radps: 0.05,
             ..yaw
         };
-        b.brake_torques(0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
+        b.brake_torques(&brakes(), 0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
         assert_eq!(b.esc.wheel, Some(2));
     }
 
@@ -1121,10 +1132,13 @@ mod tests {
             blending: Blending::Series,
             ..BrakingConfig::default()
         };
-        let e = Braking::new(Some(&c), None, (3, 3), 1.0, 100.0, 9.81).unwrap_err();
-        assert_eq!(e.field, "braking.blending");
-        assert!(e.reason.contains("[brakes]"), "{e}");
-        let e = Braking::new(Some(&c), Some(&brakes()), (4, 0), 1.0, 100.0, 9.81).unwrap_err();
+        // What asks for friction brakes (the caller refuses it on a vehicle without them).
+        assert_eq!(
+            c.friction_brake_setting(),
+            Some(("braking.blending", "Series".to_string()))
+        );
+        assert_eq!(BrakingConfig::default().friction_brake_setting(), None);
+        let e = Braking::new(Some(&c), (4, 0), 1.0, 100.0, 9.81).unwrap_err();
         assert!(e.reason.contains("no motor"), "{e}");
     }
 }

@@ -196,15 +196,7 @@ impl SteerSchedule {
     /// The angle at `t_s`, rad: linear between rows, the first row's before them, the last
     /// row's after them.
     pub fn angle_at(&self, t_s: f64) -> f64 {
-        let i = self.time_s.partition_point(|&t| t <= t_s);
-        match (i.checked_sub(1), self.time_s.get(i)) {
-            (Some(j), Some(&t1)) => {
-                let (t0, a0, a1) = (self.time_s[j], self.steer_rad[j], self.steer_rad[i]);
-                a0 + (a1 - a0) * (t_s - t0) / (t1 - t0)
-            }
-            (Some(j), None) => self.steer_rad[j],
-            (None, _) => self.steer_rad.first().copied().unwrap_or(0.0),
-        }
+        evsim_road::table::interp_held(&self.time_s, &self.steer_rad, t_s)
     }
 }
 

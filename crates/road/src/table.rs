@@ -57,9 +57,34 @@ pub fn check_increasing(rows: &[Row], name: &str) -> Result<(), String> {
     }
 }
 
+/// The piecewise-linear function through the points (`xs[i]`, `ys[i]`), `xs` increasing, at
+/// `x`: linear between points, the first value before them, the last after them (0 for no
+/// points). Steering schedules and the brake pedal read their tables with it.
+pub fn interp_held(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let i = xs.partition_point(|&t| t <= x);
+    match (i.checked_sub(1), xs.get(i)) {
+        (Some(j), Some(&x1)) => {
+            let (x0, y0, y1) = (xs[j], ys[j], ys[i]);
+            y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+        }
+        (Some(j), None) => ys[j],
+        (None, _) => ys.first().copied().unwrap_or(0.0),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn interpolation_is_linear_between_points_and_held_outside() {
+        let (xs, ys) = ([0.0, 1.0, 3.0], [2.0, 4.0, 0.0]);
+        assert_eq!(interp_held(&xs, &ys, -1.0), 2.0);
+        assert_eq!(interp_held(&xs, &ys, 0.5), 3.0);
+        assert_eq!(interp_held(&xs, &ys, 2.0), 2.0);
+        assert_eq!(interp_held(&xs, &ys, 5.0), 0.0);
+        assert_eq!(interp_held(&[], &[], 1.0), 0.0);
+    }
 
     #[test]
     fn rows_parse_and_errors_locate_the_line() {

@@ -347,9 +347,20 @@ impl Simulation {
         let field = |e| SimError::field(file, e);
         let controller =
             Controller::new(&s.controller, &model, s.control_period_s).map_err(field)?;
+        if let (None, Some(braking)) = (&model.brakes, &s.braking)
+            && let Some((field, value)) = braking.friction_brake_setting()
+        {
+            return Err(SimError::invalid(
+                &model.params_path,
+                "brakes",
+                "(absent)",
+                format!(
+                    "the scenario's `{field}` = {value} needs friction brakes: add a [brakes] table to the parameter file (`evsim vehicle --template` writes one)"
+                ),
+            ));
+        }
         let braking = Braking::new(
             s.braking.as_ref(),
-            model.brakes.as_ref(),
             (
                 model.wheels.len(),
                 model.wheels.iter().filter(|w| w.motor.is_some()).count(),
@@ -358,21 +369,7 @@ impl Simulation {
             model.yaw_inertia_kgm2(),
             model.gravity_mps2,
         )
-        .map_err(|e| {
-            if e.reason.contains("[brakes]") {
-                SimError::invalid(
-                    &model.params_path,
-                    "brakes",
-                    "(absent)",
-                    format!(
-                        "the scenario's `{}` = {} needs them: {}",
-                        e.field, e.value, e.reason
-                    ),
-                )
-            } else {
-                SimError::field(file, e)
-            }
-        })?;
+        .map_err(field)?;
         let steering = match &s.driver {
             None => None,
             Some(config) => {
@@ -706,6 +703,7 @@ impl Simulation {
             steer_rad: self.state.steer_command_rad,
             road_mu: self.buf.mu.iter().sum::<f64>() / self.buf.mu.len().max(1) as f64,
         };
+        let road_mu = obs.road_mu;
         self.controller.command(&obs, &mut self.buf.commands);
         self.braking.shape_motor_commands(
             self.state.t_s,
@@ -751,7 +749,7 @@ impl Simulation {
                 self.model.wheels[i].gear_ratio * self.state.wheels[i].motor.torque_nm;
         }
         if self.braking.active() {
-            self.command_brakes(dt);
+            self.command_brakes(dt, road_mu);
         }
         self.world.step(
             &self.model,
@@ -813,8 +811,12 @@ impl Simulation {
     }
 
     /// The friction brakes' capacities of this period into the actuation, from the braking
-    /// layer and the latest wheel measurements.
-    fn command_brakes(&mut self, dt: f64) {
+    /// layer, the latest wheel measurements and the mean road friction `road_mu`.
+    fn command_brakes(&mut self, dt: f64, road_mu: f64) {
+        // The layer is active only with brakes (checked when the simulation was made).
+        let Some(brakes) = &self.model.brakes else {
+            return;
+        };
         self.buf.wheels.fill(&self.state.wheels);
         let delivered_nm: f64 = self.buf.actuation.wheel_torque_nm.iter().sum();
         let c = &self.state.chassis;
@@ -822,9 +824,10 @@ impl Simulation {
             vx_mps: c.vx_mps,
             steer_rad: self.state.steer_command_rad,
             yaw_rate_radps: c.yaw_rate_radps,
-            mu: self.buf.mu.iter().sum::<f64>() / self.buf.mu.len().max(1) as f64,
+            mu: road_mu,
         };
         self.braking.brake_torques(
+            brakes,
             delivered_nm,
             &self.buf.wheels.inputs(),
             &yaw,
