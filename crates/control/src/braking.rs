@@ -913,6 +913,20 @@ mod tests {
         ]
     }
 
+    /// The brake torques of one 1 ms period with every wheel rolling at 60 rad/s.
+    fn brake(b: &mut Braking, delivered_nm: f64, yaw: &YawInputs) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        b.brake_torques(
+            &brakes(),
+            delivered_nm,
+            &inputs(&[60.0; 4]),
+            yaw,
+            0.001,
+            &mut out,
+        );
+        out
+    }
+
     fn layer(config: BrakingConfig) -> Braking {
         Braking::new(Some(&config), (4, 4), 2.5, 2000.0, 9.81).unwrap()
     }
@@ -923,15 +937,7 @@ mod tests {
         let mut c = commands(-100.0);
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(-100.0));
-        let mut out = [1.0; 4];
-        b.brake_torques(
-            &brakes(),
-            -400.0,
-            &inputs(&[60.0; 4]),
-            &STRAIGHT,
-            0.001,
-            &mut out,
-        );
+        let out = brake(&mut b, -400.0, &STRAIGHT);
         assert_eq!(out, [0.0; 4]);
     }
 
@@ -945,39 +951,17 @@ mod tests {
         let mut c = commands(-100.0);
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(-100.0));
-        let mut out = [0.0; 4];
         // The motors delivered it all: no friction.
-        b.brake_torques(
-            &brakes(),
-            -400.0,
-            &inputs(&[60.0; 4]),
-            &STRAIGHT,
-            0.001,
-            &mut out,
-        );
+        let mut out = brake(&mut b, -400.0, &STRAIGHT);
         assert_eq!(out, [0.0; 4]);
         // A drive demand puts nothing on the brakes.
         let mut drive = commands(50.0);
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut drive);
-        b.brake_torques(
-            &brakes(),
-            200.0,
-            &inputs(&[60.0; 4]),
-            &STRAIGHT,
-            0.001,
-            &mut out,
-        );
+        out = brake(&mut b, 200.0, &STRAIGHT);
         assert_eq!(out, [0.0; 4]);
         // They delivered 100 of 400 N m: 300 on the brakes, split 2:2:1:1.
         b.shape_motor_commands(1.0, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
-        b.brake_torques(
-            &brakes(),
-            -100.0,
-            &inputs(&[60.0; 4]),
-            &STRAIGHT,
-            0.001,
-            &mut out,
-        );
+        out = brake(&mut b, -100.0, &STRAIGHT);
         assert!((out.iter().sum::<f64>() - 300.0).abs() < 1e-9);
         assert!((out[0] - 100.0).abs() < 1e-9 && (out[3] - 50.0).abs() < 1e-9);
         // At 1 m/s half the demand is faded onto the brakes.
@@ -1001,15 +985,7 @@ mod tests {
         let mut c = commands(80.0);
         b.shape_motor_commands(1.1, 20.0, (&[0, 1, 2, 3], &[1.0; 4]), &mut c);
         assert_eq!(c, commands(0.0));
-        let mut out = [0.0; 4];
-        b.brake_torques(
-            &brakes(),
-            0.0,
-            &inputs(&[60.0; 4]),
-            &STRAIGHT,
-            0.001,
-            &mut out,
-        );
+        let out = brake(&mut b, 0.0, &STRAIGHT);
         // Half pedal: half of every capacity (fixed distribution).
         assert!((out[0] - 200.0).abs() < 1e-9 && (out[2] - 100.0).abs() < 1e-9);
     }
@@ -1092,8 +1068,7 @@ mod tests {
             yaw_rate_radps: 0.3,
             mu: 0.9,
         };
-        let mut out = [0.0; 4];
-        b.brake_torques(&brakes(), 0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
+        let out = brake(&mut b, 0.0, &yaw);
         assert_eq!(b.esc.wheel, Some(1));
         let mz = -20000.0 * (0.3 - 0.16 - 0.05);
         assert!((b.esc.mz_req_nm - mz).abs() < 1e-6);
@@ -1105,8 +1080,9 @@ mod tests {
             yaw_rate_radps: 0.05,
             ..yaw
         };
-        b.brake_torques(&brakes(), 0.0, &inputs(&[60.0; 4]), &yaw, 0.001, &mut out);
+        let out = brake(&mut b, 0.0, &yaw);
         assert_eq!(b.esc.wheel, Some(2));
+        assert!(out[2] > 0.0 && out.iter().filter(|t| **t > 0.0).count() == 1);
     }
 
     #[test]
