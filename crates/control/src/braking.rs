@@ -313,17 +313,14 @@ impl Default for BrakingConfig {
 impl BrakingConfig {
     /// The first setting that asks for friction brakes, as (field, value); None for the
     /// paper's motors-only braking.
-    pub fn friction_brake_setting(&self) -> Option<(&'static str, String)> {
-        if self.blending != Blending::RegenOnly {
-            Some(("braking.blending", format!("{:?}", self.blending)))
-        } else if self.pedal.is_some() {
-            Some(("braking.pedal", "[...]".into()))
-        } else if self.abs.enabled {
-            Some(("braking.abs.enabled", "true".into()))
-        } else if self.esc.enabled {
-            Some(("braking.esc.enabled", "true".into()))
-        } else {
-            None
+    pub fn friction_brake_setting(&self) -> Option<(&'static str, &'static str)> {
+        match self.blending {
+            Blending::Series => Some(("braking.blending", "\"series\"")),
+            Blending::Parallel => Some(("braking.blending", "\"parallel\"")),
+            Blending::RegenOnly if self.pedal.is_some() => Some(("braking.pedal", "[...]")),
+            Blending::RegenOnly if self.abs.enabled => Some(("braking.abs.enabled", "true")),
+            Blending::RegenOnly if self.esc.enabled => Some(("braking.esc.enabled", "true")),
+            Blending::RegenOnly => None,
         }
     }
 
@@ -553,6 +550,8 @@ pub struct Braking {
     config: BrakingConfig,
     /// Whether the scenario has a `[braking]` table (then the run logs the braking columns).
     logged: bool,
+    /// Whether the run uses the friction brakes ([`BrakingConfig::uses_friction_brakes`]).
+    active: bool,
     /// The pedal's table: times, s, and pedal values (empty: no pedal).
     pedal_table: (Vec<f64>, Vec<f64>),
     wheelbase_m: f64,
@@ -609,6 +608,7 @@ impl Braking {
         Ok(Self {
             config: config.clone(),
             logged,
+            active: config.uses_friction_brakes(),
             pedal_table: config.pedal.iter().flatten().map(|[t, p]| (*t, *p)).unzip(),
             wheelbase_m,
             gravity_mps2,
@@ -632,7 +632,7 @@ impl Braking {
 
     /// Whether the run uses the friction brakes.
     pub fn active(&self) -> bool {
-        self.config.uses_friction_brakes()
+        self.active
     }
 
     /// Whether the run logs its braking: the scenario has a `[braking]` table.
@@ -1111,7 +1111,7 @@ mod tests {
         // What asks for friction brakes (the caller refuses it on a vehicle without them).
         assert_eq!(
             c.friction_brake_setting(),
-            Some(("braking.blending", "Series".to_string()))
+            Some(("braking.blending", "\"series\""))
         );
         assert_eq!(BrakingConfig::default().friction_brake_setting(), None);
         let e = Braking::new(Some(&c), (4, 0), 1.0, 100.0, 9.81).unwrap_err();
