@@ -470,6 +470,35 @@ struct SolvedJoint {
     origin_in_parent: Pose,
     /// Rotation axis in the child body's frame.
     axis: Vector,
+    /// The strut axis of a sprung wheel's joint, child body frame: travel along it is free.
+    free_axis: Option<Vector>,
+}
+
+/// A sprung wheel's strut in the scene.
+#[derive(Debug, Clone, Copy)]
+struct Strut {
+    /// Its joint in [`VehicleWorld::joints`] (carrier → wheel).
+    joint: usize,
+}
+
+/// What a wheel's suspension measured and applied in the last step (zero for a rigid wheel).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SuspensionState {
+    /// Travel from the design position, m (+ compression).
+    pub travel_m: f64,
+    /// Its rate, m/s (+ compressing).
+    pub rate_mps: f64,
+    /// Spring, damper and stop force at the wheel, N.
+    pub force: evsim_vehicle::suspension::SuspensionForce,
+    /// The anti-roll bar's force on the wheel, N.
+    pub bar_n: f64,
+}
+
+impl SuspensionState {
+    /// Everything the suspension pushes the wheel down with, N.
+    pub fn total_n(&self) -> f64 {
+        self.force.total_n() + self.bar_n
+    }
 }
 
 /// The scene.
@@ -499,6 +528,12 @@ pub struct VehicleWorld {
     axle_at_zero_steer_cs: Vec<Vector>,
     /// Unit normal of the road plane.
     normal: Vector,
+    /// Each wheel's strut (None: rigid).
+    struts: Vec<Option<Strut>>,
+    /// What each wheel's suspension did in the last step.
+    suspension: Vec<SuspensionState>,
+    /// Energy the dampers have dissipated, J.
+    damper_energy_j: f64,
 }
 
 /// Kinematic quantities shared by the force computation and the measurement.
@@ -592,6 +627,7 @@ impl VehicleWorld {
             .collect();
         let mut joints = Vec::new();
         let mut steer = vec![None; model.wheels.len()];
+        let mut struts = vec![None; model.wheels.len()];
         let props: Vec<BodyProps> = layout.props.iter().map(BodyProps::from).collect();
         for (b, body_props) in props.iter().enumerate() {
             let mprops = MassProperties::with_inertia_matrix(
@@ -629,12 +665,37 @@ impl VehicleWorld {
                 continue; // merged: no joint
             }
             let axis = to_glam(&joint.axis.into_inner());
-            let align = align_x(axis);
+            // A sprung wheel's spin joint also lets it travel along its strut: the joint
+            // frame's z axis is the strut's (less its component along the axle).
+            let sprung = model.wheels.iter().position(|w| w.link == i).and_then(|w| {
+                model
+                    .suspension
+                    .get(w)
+                    .and_then(Option::as_ref)
+                    .map(|s| (w, s))
+            });
+            let (align, free_axis) = match sprung {
+                Some((_, s)) => {
+                    let strut = to_glam(&(link.pose_cs.rotation.inverse() * s.axis_cs));
+                    let x = axis.normalize();
+                    let z = (strut - x * x.dot(strut)).normalize();
+                    (
+                        Rotation::from_mat3(&Matrix::from_cols(x, z.cross(x), z)),
+                        Some(z),
+                    )
+                }
+                None => (align_x(axis), None),
+            };
             let origin_in_parent = pose_of(&(layout.link_in_body[parent] * joint.origin));
             let mut frame1 = origin_in_parent;
             frame1.rotation *= align;
             let frame2 = Pose::from_rotation(align);
-            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            let mask = if free_axis.is_some() {
+                JointAxesMask::LOCKED_REVOLUTE_AXES & !JointAxesMask::LIN_Z
+            } else {
+                JointAxesMask::LOCKED_REVOLUTE_AXES
+            };
+            let mut builder = GenericJointBuilder::new(mask)
                 .local_frame1(frame1)
                 .local_frame2(frame2);
             if let JointKind::Steer {
@@ -658,7 +719,13 @@ impl VehicleWorld {
                 child_body,
                 origin_in_parent,
                 axis,
+                free_axis,
             });
+            if let Some((w, _)) = sprung {
+                struts[w] = Some(Strut {
+                    joint: joints.len() - 1,
+                });
+            }
             let (b1, b2) = (bodies[parent_body], bodies[child_body]);
             let handle =
                 match settings.joints {
@@ -725,6 +792,9 @@ impl VehicleWorld {
                 .map(|w| to_glam(&(model.links[w.link].pose_cs.rotation * w.axle_ls.into_inner())))
                 .collect(),
             normal: surface.normal(),
+            struts,
+            suspension: vec![SuspensionState::default(); model.wheels.len()],
+            damper_energy_j: 0.0,
         };
         out.set_forward_speed(model, initial_speed_mps);
         out
@@ -809,8 +879,12 @@ impl VehicleWorld {
             gv[1] = v.y;
             gv[2] = v.z;
             for (assembly_id, body) in ids {
-                if let Some(w) = model.wheels.iter().find(|w| self.link_body[w.link] == body) {
-                    gv[assembly_id] = speed_mps / w.radius_m;
+                if let Some(i) =
+                    (0..model.wheels.len()).find(|&i| self.link_body[model.wheels[i].link] == body)
+                {
+                    // A sprung wheel's joint has its travel before its spin.
+                    let spin = assembly_id + usize::from(self.struts[i].is_some());
+                    gv[spin] = speed_mps / model.wheels[i].radius_m;
                 }
             }
         }
@@ -1042,6 +1116,7 @@ impl VehicleWorld {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
             }
+            self.apply_suspension(model, sub_dt);
             for i in 0..model.wheels.len() {
                 let held = contacts[i].brake_held;
                 contacts[i] = self.apply_wheel(
@@ -1055,6 +1130,98 @@ impl VehicleWorld {
             self.apply_drag(model);
             self.world.step();
         }
+    }
+
+    /// Travel and rate of wheel `i`'s strut now: the wheel body's origin against where its
+    /// carrier holds it at the design position, along the strut as the carrier holds it, m and
+    /// m/s (+ compression), with that axis (world) and point.
+    fn strut_motion(&self, strut: Strut) -> (f64, f64, Vector, Vector) {
+        let j = &self.joints[strut.joint];
+        let (parent, child) = (
+            &self.world.bodies[self.bodies[j.parent_body]],
+            &self.world.bodies[self.bodies[j.child_body]],
+        );
+        let design = *parent.position() * j.origin_in_parent;
+        let axis = design.rotation * j.free_axis.unwrap_or(Vector::Z);
+        let point = child.translation();
+        let travel = (point - design.translation).dot(axis);
+        let velocity = |rb: &RigidBody, com: Vector| rb.linvel() + rb.angvel().cross(point - com);
+        let rate = (velocity(child, self.com_ws(j.child_body))
+            - velocity(parent, self.com_ws(j.parent_body)))
+        .dot(axis);
+        (travel, rate, axis, point)
+    }
+
+    /// The suspension forces of one step (springs, dampers, stops, anti-roll bars), each
+    /// applied to the wheel (down its strut) and to its carrier (up), at the wheel centre.
+    fn apply_suspension(&mut self, model: &VehicleModel, dt: f64) {
+        if self.struts.iter().all(Option::is_none) {
+            return;
+        }
+        let mut lines = Vec::with_capacity(self.struts.len());
+        for (i, strut) in self.struts.iter().enumerate() {
+            let (Some(strut), Some(s)) = (strut, &model.suspension[i]) else {
+                lines.push(None);
+                continue;
+            };
+            let (travel_m, rate_mps, axis, point) = self.strut_motion(*strut);
+            self.suspension[i] = SuspensionState {
+                travel_m,
+                rate_mps,
+                force: s.force(travel_m, rate_mps),
+                bar_n: 0.0,
+            };
+            lines.push(Some((self.joints[strut.joint], axis, point)));
+        }
+        for bar in &model.anti_roll_bars {
+            let [a, b] = bar.wheels;
+            let f = bar.force_n(self.suspension[a].travel_m, self.suspension[b].travel_m);
+            self.suspension[a].bar_n = f;
+            self.suspension[b].bar_n = -f;
+        }
+        for (i, line) in lines.into_iter().enumerate() {
+            let Some((joint, axis, point)) = line else {
+                continue;
+            };
+            let state = self.suspension[i];
+            let force = axis * state.total_n();
+            self.add_force_at(joint.child_body, -force, point);
+            self.add_force_at(joint.parent_body, force, point);
+            self.damper_energy_j += state.force.damper_n * state.rate_mps * dt;
+        }
+    }
+
+    /// What each wheel's suspension measured and applied in the last step (paper order; zero
+    /// for a rigid wheel).
+    pub fn suspension_states(&self) -> &[SuspensionState] {
+        &self.suspension
+    }
+
+    /// Energy the dampers have turned into heat since the start, J.
+    pub fn damper_energy_j(&self) -> f64 {
+        self.damper_energy_j
+    }
+
+    /// Energy stored in the suspension springs, stops and bars now, relative to the design
+    /// position, J.
+    pub fn suspension_energy_j(&self, model: &VehicleModel) -> f64 {
+        let travel: Vec<f64> = self
+            .struts
+            .iter()
+            .map(|s| s.map_or(0.0, |s| self.strut_motion(s).0))
+            .collect();
+        let springs: f64 = model
+            .suspension
+            .iter()
+            .zip(&travel)
+            .filter_map(|(s, t)| s.as_ref().map(|s| s.stored_energy_j(*t)))
+            .sum();
+        let bars: f64 = model
+            .anti_roll_bars
+            .iter()
+            .map(|b| b.stored_energy_j(travel[b.wheels[0]], travel[b.wheels[1]]))
+            .sum();
+        springs + bars
     }
 
     /// Tyre, rolling resistance, drive and brake torque of wheel `i` for one step: `torques` is
@@ -1248,7 +1415,12 @@ impl VehicleWorld {
             let p = self.world.bodies[self.bodies[j.parent_body]].position();
             let c = self.world.bodies[self.bodies[j.child_body]].position();
             let expected = *p * j.origin_in_parent;
-            let dist = (expected.translation - c.translation).length();
+            let mut gap = c.translation - expected.translation;
+            if let Some(free) = j.free_axis {
+                let along = expected.rotation * free;
+                gap -= along * gap.dot(along);
+            }
+            let dist = gap.length();
             let ang = (expected.rotation * j.axis).angle_between(c.rotation * j.axis);
             (worst.0.max(dist), worst.1.max(ang))
         })
@@ -1386,7 +1558,7 @@ pub fn check_stands(model: &VehicleModel) -> Result<(), String> {
         .zip(&settled)
         .all(|(a, b)| (a - b).abs() <= MAX_SETTLED_LOAD_DEVIATION * mean);
     if stands {
-        return Ok(());
+        return check_off_the_stops(model);
     }
     let fmt = |z: &[f64]| {
         z.iter()
@@ -1399,6 +1571,40 @@ pub fn check_stands(model: &VehicleModel) -> Result<(), String> {
         fmt(&settled),
         fmt(&statics)
     ))
+}
+
+/// A sprung vehicle at rest must not sit on its bump or rebound stops: settled for 2 s at
+/// 1 ms on a flat road, every strut's travel within its limits.
+fn check_off_the_stops(model: &VehicleModel) -> Result<(), String> {
+    if !model.is_sprung() {
+        return Ok(());
+    }
+    let n = model.wheels.len();
+    let mut world = VehicleWorld::new(model, 0.001, PhysicsSettings::default(), 0.0);
+    let (actuation, mus) = (Actuation::zero(n), vec![0.8; n]);
+    let mut contacts = vec![WheelContact::default(); n];
+    for _ in 0..2000 {
+        world.step(model, &actuation, &mus, &mut contacts);
+    }
+    for (i, (s, st)) in model.suspension.iter().zip(&world.suspension).enumerate() {
+        let Some(s) = s else { continue };
+        if !(st.travel_m > s.travel_min_m && st.travel_m < s.travel_max_m) {
+            return Err(format!(
+                "wheel {} rests on its {} stop: travel {:.4} m at rest, limits [{}, {}] m (suspension.{}: a preload or spring rate that cannot hold the vehicle at its design height?)",
+                model.wheels[i].number,
+                if st.travel_m >= s.travel_max_m {
+                    "bump"
+                } else {
+                    "rebound"
+                },
+                st.travel_m,
+                s.travel_min_m,
+                s.travel_max_m,
+                s.group
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

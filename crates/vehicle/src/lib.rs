@@ -13,15 +13,17 @@ pub mod model;
 pub mod motor;
 pub mod overrides;
 pub mod params;
+pub mod suspension;
 pub mod urdf;
 
 pub use brake::{BrakeDistribution, BrakeParams, BrakeSystem};
 pub use error::{FieldError, VehicleError};
 pub use mass::MassProps;
 pub use model::{
-    AxleGeometry, JointKind, JointModel, LinkModel, LoadOptions, SteerJoint, VehicleModel,
-    WheelModel, default_params_path, read_urdf,
+    AxleGeometry, AxleSuspension, JointKind, JointModel, LinkModel, LoadOptions, SteerJoint,
+    SuspensionSummary, VehicleModel, WheelModel, default_params_path, read_urdf,
 };
 pub use overrides::{apply_toml_override, override_setting};
 pub use params::{AeroParams, VehicleParams, WheelParams, toml_error_message};
+pub use suspension::{AntiRollBar, SuspensionParams, WheelSuspension};
 pub use urdf::{Urdf, UrdfJointType};

@@ -12,6 +12,7 @@ use crate::error::{FieldError, VehicleError};
 use crate::mass::MassProps;
 use crate::motor::PmsmParams;
 use crate::params::{AeroParams, ForwardAxis, VehicleParams};
+use crate::suspension::{AntiRollBar, WheelSuspension, roll_centre_height_m};
 use crate::urdf::{Geometry, Urdf, UrdfJoint, UrdfJointType, UrdfLink};
 
 /// What a joint does in the simulation.
@@ -162,6 +163,100 @@ pub struct AxleGeometry {
     pub rear_track_m: f64,
 }
 
+/// One axle's suspension figures (wheels ahead of the COG, or behind it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxleSuspension {
+    /// Its wheels (paper order, 0-based).
+    pub wheels: Vec<usize>,
+    /// Mean wheel-centre x in the chassis frame, m.
+    pub x_m: f64,
+    /// Track (lateral spread of its wheels), m.
+    pub track_m: f64,
+    /// Roll stiffness of its springs and bar, Σ k_w,i (y_i − ȳ)² + k_bar Δy², N m/rad.
+    pub roll_stiffness_n_m_per_rad: f64,
+    /// Roll stiffness of its tyres' radial springs, Σ k_t,i (y_i − ȳ)², N m/rad.
+    pub tyre_roll_stiffness_n_m_per_rad: f64,
+    /// Roll-centre height above the ground, m (mean of its struts').
+    pub roll_centre_height_m: f64,
+    /// Mean bounce frequency of a corner, √(k_ride / m_s,i) / 2π with the wheel rate in series
+    /// with the tyre and m_s,i the sprung mass the wheel carries in statics, Hz.
+    pub ride_frequency_hz: f64,
+    /// Its wheels' unsprung mass, kg.
+    pub unsprung_mass_kg: f64,
+    /// Height of the unsprung masses' centres (the wheel radius), m.
+    pub unsprung_height_m: f64,
+}
+
+/// Suspension figures of a vehicle whose every wheel is sprung, from its parameters alone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuspensionSummary {
+    /// Total mass less the wheels' bodies, kg.
+    pub sprung_mass_kg: f64,
+    /// Its centre of gravity, chassis frame, m.
+    pub sprung_cog_cs: Vector3<f64>,
+    /// Its height above the ground at design ride height (undeflected tyres), m.
+    pub sprung_cog_height_m: f64,
+    /// The roll axis's height above the ground under the sprung COG, m (the line through the
+    /// two axles' roll centres).
+    pub roll_axis_height_at_cog_m: f64,
+    /// Share of the sprung weight on the front axle, (x_s − x_r)/L.
+    pub front_weight_share: f64,
+    /// Front axle.
+    pub front: AxleSuspension,
+    /// Rear axle.
+    pub rear: AxleSuspension,
+    /// Gravity, m/s².
+    pub gravity_mps2: f64,
+}
+
+impl SuspensionSummary {
+    /// h′: the sprung COG's height above the roll axis, m.
+    pub fn roll_arm_m(&self) -> f64 {
+        self.sprung_cog_height_m - self.roll_axis_height_at_cog_m
+    }
+
+    /// K_φf + K_φr, N m/rad.
+    pub fn roll_stiffness_n_m_per_rad(&self) -> f64 {
+        self.front.roll_stiffness_n_m_per_rad + self.rear.roll_stiffness_n_m_per_rad
+    }
+
+    /// Steady-state suspension roll per lateral acceleration by the standard formula
+    /// m_s h′ / (K_φf + K_φr − m_s g h′) (rigid tyres), rad per m/s².
+    pub fn roll_gradient_rad_per_mps2(&self) -> f64 {
+        crate::suspension::roll_gradient_rad_per_mps2(
+            self.sprung_mass_kg,
+            self.roll_arm_m(),
+            self.roll_stiffness_n_m_per_rad(),
+            self.gravity_mps2,
+        )
+    }
+
+    /// Each axle's lateral load-transfer moment per lateral acceleration (ΔZ t, N m per
+    /// m/s²) by the standard two-axle formula with rigid tyres: the elastic part m_s h′ shared
+    /// by roll stiffness (with the gravity term), the geometric part through each roll centre
+    /// (m_s by its weight share times the roll-centre height) and the unsprung part
+    /// (m_u at the wheel-centre height). (front, rear).
+    pub fn load_transfer_moments_nm_per_mps2(&self) -> (f64, f64) {
+        let (m_s, h) = (self.sprung_mass_kg, self.roll_arm_m());
+        let net = self.roll_stiffness_n_m_per_rad() - m_s * self.gravity_mps2 * h;
+        let axle = |a: &AxleSuspension, weight_share: f64| {
+            m_s * (a.roll_stiffness_n_m_per_rad * h / net + weight_share * a.roll_centre_height_m)
+                + a.unsprung_mass_kg * a.unsprung_height_m
+        };
+        (
+            axle(&self.front, self.front_weight_share),
+            axle(&self.rear, 1.0 - self.front_weight_share),
+        )
+    }
+
+    /// The front axle's share of the lateral load-transfer moment (the lateral load-transfer
+    /// distribution for equal tracks), by [`Self::load_transfer_moments_nm_per_mps2`].
+    pub fn front_load_transfer_share(&self) -> f64 {
+        let (f, r) = self.load_transfer_moments_nm_per_mps2();
+        f / (f + r)
+    }
+}
+
 /// The compiled vehicle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VehicleModel {
@@ -181,6 +276,10 @@ pub struct VehicleModel {
     pub battery: BatteryParams,
     /// Friction brakes, if the parameter file has them.
     pub brakes: Option<BrakeSystem>,
+    /// Each wheel's suspension, paper order (None: the wheel is rigid on its carrier).
+    pub suspension: Vec<Option<WheelSuspension>>,
+    /// The anti-roll bars.
+    pub anti_roll_bars: Vec<AntiRollBar>,
     /// Gravity, m/s².
     pub gravity_mps2: f64,
     /// Movable URDF joints that are no wheel's spin or steering joint, locked at their zero:
@@ -307,6 +406,8 @@ impl VehicleModel {
             aero: params.aero,
             battery: params.battery.clone(),
             brakes: None,
+            suspension: Vec::new(),
+            anti_roll_bars: Vec::new(),
             gravity_mps2: params.gravity_mps2,
             locked_joints,
             urdf_warnings: robot.warnings.clone(),
@@ -338,7 +439,166 @@ impl VehicleModel {
             )
             .in_file(urdf_path));
         }
+        model
+            .compile_suspension(params)
+            .map_err(|e| e.in_file(params_path))?;
         Ok(model)
+    }
+
+    /// Each wheel's strut from `[suspension.NAME]` (preload from the statics unless given) and
+    /// each group's anti-roll bar.
+    fn compile_suspension(&mut self, params: &VehicleParams) -> Result<(), FieldError> {
+        let statics = self.static_wheel_loads_n();
+        self.suspension = vec![None; self.wheels.len()];
+        for (name, sp) in &params.suspension {
+            let members: Vec<usize> = sp
+                .joints
+                .iter()
+                .filter_map(|j| self.wheels.iter().position(|w| &w.joint == j))
+                .collect();
+            for &i in &members {
+                let sprung_load_n = statics[i] - self.unsprung_mass_kg(i) * self.gravity_mps2;
+                self.suspension[i] = Some(sp.wheel(name, sprung_load_n));
+            }
+            let bar = match (sp.anti_roll_bar_n_m_per_rad, sp.anti_roll_bar_n_per_m) {
+                (Some(k), _) => Some(("anti_roll_bar_n_m_per_rad", k, true)),
+                (_, Some(k)) => Some(("anti_roll_bar_n_per_m", k, false)),
+                _ => None,
+            };
+            let Some((field, k, per_rad)) = bar else {
+                continue;
+            };
+            let y = |i: usize| self.wheels[i].centre_cs.y;
+            let [a, b] = match members[..] {
+                [a, b] if y(a) * y(b) < 0.0 => [a, b],
+                _ => {
+                    return Err(FieldError::new(
+                        format!("suspension.{name}.{field}"),
+                        k,
+                        format!(
+                            "an anti-roll bar joins one wheel on each side of the centre line; the group holds {} wheel(s) at y = {:?} m",
+                            members.len(),
+                            members.iter().map(|&i| y(i)).collect::<Vec<_>>()
+                        ),
+                    ));
+                }
+            };
+            let rate_n_per_m = if per_rad {
+                k / (y(a) - y(b)).powi(2)
+            } else {
+                k
+            };
+            self.anti_roll_bars.push(AntiRollBar {
+                wheels: [a, b],
+                rate_n_per_m,
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether any wheel is sprung.
+    pub fn is_sprung(&self) -> bool {
+        self.suspension.iter().any(Option::is_some)
+    }
+
+    /// Mass of wheel `i`'s body (its link and the links fixed to it), kg: the unsprung mass of
+    /// a sprung wheel. A knuckle held rigid by the steering stays with the chassis.
+    pub fn unsprung_mass_kg(&self, i: usize) -> f64 {
+        fixed_subtree_props(&self.links, self.wheels[i].link).mass_kg
+    }
+
+    /// Suspension figures of the vehicle when every wheel is sprung (see
+    /// [`SuspensionSummary`]).
+    pub fn suspension_summary(&self) -> Option<SuspensionSummary> {
+        let struts: Vec<&WheelSuspension> = self.suspension.iter().flatten().collect();
+        if struts.len() != self.wheels.len() || struts.is_empty() {
+            return None;
+        }
+        let g = self.gravity_mps2;
+        let statics = self.static_wheel_loads_n();
+        let total = self.total_mass_kg();
+        let mut unsprung_moment = Vector3::zeros();
+        let mut unsprung = 0.0;
+        for (i, w) in self.wheels.iter().enumerate() {
+            let props = fixed_subtree_props(&self.links, w.link);
+            unsprung += props.mass_kg;
+            unsprung_moment += (self.links[w.link].pose_cs * nalgebra::Point3::from(props.com_m))
+                .coords
+                * props.mass_kg;
+            debug_assert!(self.suspension[i].is_some());
+        }
+        let sprung_mass_kg = total - unsprung;
+        let sprung_cog_cs = (self.cog_cs() * total - unsprung_moment) / sprung_mass_kg;
+        let front = self.front_wheels();
+        let axle = |is_front: bool| {
+            let members: Vec<usize> = (0..self.wheels.len())
+                .filter(|&i| front[i] == is_front)
+                .collect();
+            let n = members.len().max(1) as f64;
+            let mean = |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
+            let y_mid = mean(&|i| self.wheels[i].centre_cs.y);
+            let spring = |i: usize| self.suspension[i].as_ref().map(|s| s.wheel_rate_n_per_m);
+            let bars: f64 = self
+                .anti_roll_bars
+                .iter()
+                .filter(|b| members.contains(&b.wheels[0]))
+                .map(|b| {
+                    let [a, c] = b.wheels;
+                    b.rate_n_per_m
+                        * (self.wheels[a].centre_cs.y - self.wheels[c].centre_cs.y).powi(2)
+                })
+                .sum();
+            let arm2 = |i: usize| (self.wheels[i].centre_cs.y - y_mid).powi(2);
+            AxleSuspension {
+                wheels: members.clone(),
+                x_m: mean(&|i| self.wheels[i].centre_cs.x),
+                track_m: members
+                    .iter()
+                    .map(|&i| (self.wheels[i].centre_cs.y - y_mid).abs() * 2.0)
+                    .fold(0.0, f64::max),
+                roll_stiffness_n_m_per_rad: members
+                    .iter()
+                    .map(|&i| spring(i).unwrap_or(0.0) * arm2(i))
+                    .sum::<f64>()
+                    + bars,
+                tyre_roll_stiffness_n_m_per_rad: members
+                    .iter()
+                    .map(|&i| self.wheels[i].tyre.radial_stiffness_n_per_m * arm2(i))
+                    .sum(),
+                roll_centre_height_m: mean(&|i| {
+                    self.suspension[i].as_ref().map_or(0.0, |s| {
+                        roll_centre_height_m(self.wheels[i].centre_cs.y - y_mid, &s.axis_cs)
+                    })
+                }),
+                ride_frequency_hz: mean(&|i| {
+                    let Some(s) = &self.suspension[i] else {
+                        return 0.0;
+                    };
+                    let w = &self.wheels[i];
+                    let corner_kg = statics[i] / g - self.unsprung_mass_kg(i);
+                    (s.ride_rate_n_per_m(w.tyre.radial_stiffness_n_per_m) / corner_kg).sqrt()
+                        / (2.0 * std::f64::consts::PI)
+                }),
+                unsprung_mass_kg: members.iter().map(|&i| self.unsprung_mass_kg(i)).sum(),
+                unsprung_height_m: mean(&|i| self.wheels[i].radius_m),
+            }
+        };
+        let (front, rear) = (axle(true), axle(false));
+        let ride = self.ride_height_m();
+        let sprung_cog_height_m = ride + sprung_cog_cs.z;
+        let along = ((sprung_cog_cs.x - rear.x_m) / (front.x_m - rear.x_m)).clamp(0.0, 1.0);
+        let roll_axis_height_at_cog_m = rear.roll_centre_height_m
+            + along * (front.roll_centre_height_m - rear.roll_centre_height_m);
+        Some(SuspensionSummary {
+            sprung_mass_kg,
+            sprung_cog_cs,
+            sprung_cog_height_m,
+            roll_axis_height_at_cog_m,
+            front_weight_share: along,
+            front,
+            rear,
+            gravity_mps2: g,
+        })
     }
 
     /// Total mass, kg.

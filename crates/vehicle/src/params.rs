@@ -11,6 +11,7 @@ use crate::battery::BatteryParams;
 use crate::brake::BrakeParams;
 use crate::error::{FieldError, VehicleError, check_non_negative, check_positive};
 use crate::motor::PmsmParams;
+use crate::suspension::SuspensionParams;
 
 fn default_gravity() -> f64 {
     9.81
@@ -82,6 +83,10 @@ pub struct VehicleParams {
     /// Friction brakes (none: only the motors brake, as in the paper).
     #[serde(default)]
     pub brakes: Option<BrakeParams>,
+    /// Suspension designs by name, each holding the wheels its `joints` name (none: every
+    /// wheel is rigid on the chassis, as in the paper's model).
+    #[serde(default)]
+    pub suspension: BTreeMap<String, SuspensionParams>,
     /// Notes from reading the tyres' `.tir` files (ignored sections), each naming its file.
     #[serde(skip)]
     pub notes: Vec<String>,
@@ -479,8 +484,42 @@ impl VehicleParams {
                 ));
             }
         }
+        self.validate_suspension()?;
         self.aero.validate()?;
         self.battery.validate().map_err(|e| e.prefixed("battery"))
+    }
+}
+
+impl VehicleParams {
+    /// Each `[suspension.NAME]`'s values, and that its joints are wheels' spin joints, each in
+    /// one group.
+    fn validate_suspension(&self) -> Result<(), FieldError> {
+        let mut seen: Vec<&str> = Vec::new();
+        for (name, s) in &self.suspension {
+            s.validate(name)?;
+            for joint in &s.joints {
+                if !self.wheels.iter().any(|w| &w.joint == joint) {
+                    let spin: Vec<&str> = self.wheels.iter().map(|w| w.joint.as_str()).collect();
+                    return Err(FieldError::new(
+                        format!("suspension.{name}.joints"),
+                        format!("\"{joint}\""),
+                        format!(
+                            "not a wheel's spin joint (a strut is added at each wheel named by its spin joint; the wheels': {})",
+                            spin.join(", ")
+                        ),
+                    ));
+                }
+                if seen.contains(&joint.as_str()) {
+                    return Err(FieldError::new(
+                        format!("suspension.{name}.joints"),
+                        format!("\"{joint}\""),
+                        "the wheel is already in another suspension group",
+                    ));
+                }
+                seen.push(joint);
+            }
+        }
+        Ok(())
     }
 }
 

@@ -1,0 +1,439 @@
+//! Suspension (`[suspension.NAME]` in the parameter file): a strut at each wheel with a spring,
+//! a preload, a damper, bump and rebound stops, and one anti-roll bar per axle. Engine-free:
+//! the physics scene measures each wheel's travel and rate along its strut and applies the
+//! force of [`WheelSuspension::force`] to the wheel and the body it hangs from.
+//!
+//! Travel `s` is the wheel's displacement from its design position (the URDF's, at zero joint
+//! angles) along the strut axis, positive in compression (wheel up towards the body). Forces
+//! are at the wheel (the spring's and the damper's own rates times the motion ratio squared),
+//! positive when they push the wheel down and the body up.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FieldError, check_non_negative, check_positive};
+
+/// How a wheel hangs from the body.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SuspensionKind {
+    /// A slider along `axis_cs` through the wheel centre (an ideal strut, or the straight-line
+    /// motion of a double wishbone with parallel equal arms). It carries every force and moment
+    /// but the one along its axis, so a lateral tyre force enters the body on its line of
+    /// action: the roll centre lies on the line from the contact point at right angles to the
+    /// axis, at the height y a_y/a_z over the centre line (0 for a vertical strut, see
+    /// [`roll_centre_height_m`]).
+    #[default]
+    Strut,
+}
+
+/// `[suspension.NAME]`: one suspension design shared by a group of wheels (an axle).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuspensionParams {
+    /// The wheels it holds, by the name of their URDF spin joint (`wheels[i].joint`); each
+    /// wheel gets a strut between its carrier (the chassis, or its knuckle) and the wheel.
+    pub joints: Vec<String>,
+    /// `"strut"` (the only kind so far).
+    #[serde(default)]
+    pub kind: SuspensionKind,
+    /// Strut axis in the chassis frame, pointing up (default `[0, 0, 1]`; normalised). Its
+    /// component along the axle is ignored (the strut turns with a steered wheel).
+    #[serde(default = "up")]
+    pub axis_cs: [f64; 3],
+    /// Spring rate at the spring, N/m (> 0); the wheel rate is this times `motion_ratio`².
+    pub spring_rate_n_per_m: f64,
+    /// Spring (and damper) travel per wheel travel, dimensionless (default 1: at the wheel).
+    #[serde(default = "one")]
+    pub motion_ratio: f64,
+    /// Force at the wheel at its design position, N. Default: the sprung weight the wheel
+    /// carries in statics, Z_i − m_u,i g, so that the vehicle sits at its design ride height
+    /// at rest. A given value replaces it (and `evsim vehicle` says so).
+    #[serde(default)]
+    pub preload_n: Option<f64>,
+    /// Damper rate at the damper, N s/m, in bump and rebound alike (or give both of
+    /// `damping_bump_n_s_per_m` and `damping_rebound_n_s_per_m`).
+    #[serde(default)]
+    pub damping_n_s_per_m: Option<f64>,
+    /// Damper rate in compression, N s/m.
+    #[serde(default)]
+    pub damping_bump_n_s_per_m: Option<f64>,
+    /// Damper rate in extension, N s/m.
+    #[serde(default)]
+    pub damping_rebound_n_s_per_m: Option<f64>,
+    /// Rebound limit, m of wheel travel (< 0: below the design position).
+    pub travel_min_m: f64,
+    /// Bump limit, m of wheel travel (> 0).
+    pub travel_max_m: f64,
+    /// Rate of the bump and rebound stops at the wheel where they start, N/m (default 10 times
+    /// the wheel rate). Progressive: F = k δ (1 + δ / 10 mm) for δ past the limit.
+    #[serde(default)]
+    pub stop_rate_n_per_m: Option<f64>,
+    /// Anti-roll bar, as the roll stiffness it adds to the axle, N m/rad of body roll (the
+    /// group must be one wheel on each side). Or give `anti_roll_bar_n_per_m`.
+    #[serde(default)]
+    pub anti_roll_bar_n_m_per_rad: Option<f64>,
+    /// Anti-roll bar as a rate of differential wheel travel, N/m: it pushes each wheel with
+    /// k (s_this − s_other). `k t²` is its roll stiffness (t the track).
+    #[serde(default)]
+    pub anti_roll_bar_n_per_m: Option<f64>,
+}
+
+fn up() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Past a travel limit the stop's rate doubles over this overshoot, m.
+pub const STOP_PROGRESSION_M: f64 = 0.01;
+
+/// Default stop rate, as a multiple of the wheel rate.
+const STOP_RATE_PER_WHEEL_RATE: f64 = 10.0;
+
+impl SuspensionParams {
+    /// Checks the values (`field` prefix `suspension.NAME`).
+    pub fn validate(&self, name: &str) -> Result<(), FieldError> {
+        let at = |f: &str| format!("suspension.{name}.{f}");
+        if self.joints.is_empty() {
+            return Err(FieldError::new(
+                at("joints"),
+                "[]",
+                "name the spin joints of the wheels it holds",
+            ));
+        }
+        let [x, y, z] = self.axis_cs;
+        if !(x.is_finite() && y.is_finite() && z.is_finite() && z > 0.0) {
+            return Err(FieldError::new(
+                at("axis_cs"),
+                format!("{:?}", self.axis_cs),
+                "must be a finite vector pointing up (z > 0)",
+            ));
+        }
+        check_positive(&at("spring_rate_n_per_m"), self.spring_rate_n_per_m)?;
+        check_positive(&at("motion_ratio"), self.motion_ratio)?;
+        if let Some(p) = self.preload_n
+            && !p.is_finite()
+        {
+            return Err(FieldError::new(at("preload_n"), p, "must be finite"));
+        }
+        match (
+            self.damping_n_s_per_m,
+            self.damping_bump_n_s_per_m,
+            self.damping_rebound_n_s_per_m,
+        ) {
+            (Some(c), None, None) => check_non_negative(&at("damping_n_s_per_m"), c)?,
+            (None, Some(b), Some(r)) => {
+                check_non_negative(&at("damping_bump_n_s_per_m"), b)?;
+                check_non_negative(&at("damping_rebound_n_s_per_m"), r)?;
+            }
+            _ => {
+                return Err(FieldError::new(
+                    at("damping_n_s_per_m"),
+                    format!(
+                        "{:?} / bump {:?} / rebound {:?}",
+                        self.damping_n_s_per_m,
+                        self.damping_bump_n_s_per_m,
+                        self.damping_rebound_n_s_per_m
+                    ),
+                    "give damping_n_s_per_m, or both damping_bump_n_s_per_m and damping_rebound_n_s_per_m",
+                ));
+            }
+        }
+        if !(self.travel_min_m.is_finite() && self.travel_min_m < 0.0) {
+            return Err(FieldError::new(
+                at("travel_min_m"),
+                self.travel_min_m,
+                "the rebound limit must be below the design position (< 0 m)",
+            ));
+        }
+        if !(self.travel_max_m.is_finite() && self.travel_max_m > 0.0) {
+            return Err(FieldError::new(
+                at("travel_max_m"),
+                self.travel_max_m,
+                "the bump limit must be above the design position (> 0 m)",
+            ));
+        }
+        if let Some(k) = self.stop_rate_n_per_m {
+            check_positive(&at("stop_rate_n_per_m"), k)?;
+        }
+        match (self.anti_roll_bar_n_m_per_rad, self.anti_roll_bar_n_per_m) {
+            (Some(_), Some(_)) => Err(FieldError::new(
+                at("anti_roll_bar_n_per_m"),
+                "both given",
+                "give the bar as anti_roll_bar_n_m_per_rad or anti_roll_bar_n_per_m, not both",
+            )),
+            (Some(k), None) => check_non_negative(&at("anti_roll_bar_n_m_per_rad"), k),
+            (None, Some(k)) => check_non_negative(&at("anti_roll_bar_n_per_m"), k),
+            (None, None) => Ok(()),
+        }
+    }
+
+    /// Wheel rate, N/m: the spring rate times the motion ratio squared.
+    pub fn wheel_rate_n_per_m(&self) -> f64 {
+        self.spring_rate_n_per_m * self.motion_ratio.powi(2)
+    }
+
+    /// The strut of one wheel, with its preload (N at the wheel) and whether that came from
+    /// the statics.
+    pub fn wheel(&self, group: &str, statics_preload_n: f64) -> WheelSuspension {
+        let mr2 = self.motion_ratio.powi(2);
+        let (bump, rebound) = match self.damping_n_s_per_m {
+            Some(c) => (c, c),
+            None => (
+                self.damping_bump_n_s_per_m.unwrap_or(0.0),
+                self.damping_rebound_n_s_per_m.unwrap_or(0.0),
+            ),
+        };
+        let wheel_rate = self.wheel_rate_n_per_m();
+        let a = Vector3::from(self.axis_cs);
+        WheelSuspension {
+            group: group.to_string(),
+            kind: self.kind,
+            axis_cs: a / a.norm(),
+            wheel_rate_n_per_m: wheel_rate,
+            motion_ratio: self.motion_ratio,
+            preload_n: self.preload_n.unwrap_or(statics_preload_n),
+            preload_given: self.preload_n.is_some(),
+            bump_damping_n_s_per_m: bump * mr2,
+            rebound_damping_n_s_per_m: rebound * mr2,
+            travel_min_m: self.travel_min_m,
+            travel_max_m: self.travel_max_m,
+            stop_rate_n_per_m: self
+                .stop_rate_n_per_m
+                .unwrap_or(STOP_RATE_PER_WHEEL_RATE * wheel_rate),
+        }
+    }
+}
+
+/// The suspension of one wheel, everything at the wheel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WheelSuspension {
+    /// The `[suspension.NAME]` it came from.
+    pub group: String,
+    /// Its kind.
+    pub kind: SuspensionKind,
+    /// Strut axis in the chassis frame (unit, up).
+    pub axis_cs: Vector3<f64>,
+    /// Wheel rate k MR², N/m.
+    pub wheel_rate_n_per_m: f64,
+    /// Spring travel per wheel travel.
+    pub motion_ratio: f64,
+    /// Spring force at the design position, N.
+    pub preload_n: f64,
+    /// Whether the preload was given (else from the statics).
+    pub preload_given: bool,
+    /// Damping in compression at the wheel, N s/m.
+    pub bump_damping_n_s_per_m: f64,
+    /// Damping in extension at the wheel, N s/m.
+    pub rebound_damping_n_s_per_m: f64,
+    /// Rebound limit, m (< 0).
+    pub travel_min_m: f64,
+    /// Bump limit, m (> 0).
+    pub travel_max_m: f64,
+    /// Stop rate at the limit, N/m.
+    pub stop_rate_n_per_m: f64,
+}
+
+/// The parts of a suspension force at the wheel, N (positive: wheel pushed down, body up).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SuspensionForce {
+    /// Spring with its preload.
+    pub spring_n: f64,
+    /// Damper.
+    pub damper_n: f64,
+    /// Bump or rebound stop.
+    pub stop_n: f64,
+}
+
+impl SuspensionForce {
+    /// Their sum, N.
+    pub fn total_n(&self) -> f64 {
+        self.spring_n + self.damper_n + self.stop_n
+    }
+}
+
+impl WheelSuspension {
+    /// The force at travel `travel_m` (m, + compression) and rate `rate_mps` (m/s, + closing).
+    pub fn force(&self, travel_m: f64, rate_mps: f64) -> SuspensionForce {
+        let damping = if rate_mps > 0.0 {
+            self.bump_damping_n_s_per_m
+        } else {
+            self.rebound_damping_n_s_per_m
+        };
+        let (over, sign) = self.overshoot_m(travel_m);
+        SuspensionForce {
+            spring_n: self.preload_n + self.wheel_rate_n_per_m * travel_m,
+            damper_n: damping * rate_mps,
+            stop_n: sign * self.stop_rate_n_per_m * over * (1.0 + over / STOP_PROGRESSION_M),
+        }
+    }
+
+    /// How far the travel is past a limit (m, ≥ 0) and the sign of the stop's force.
+    fn overshoot_m(&self, travel_m: f64) -> (f64, f64) {
+        if travel_m > self.travel_max_m {
+            (travel_m - self.travel_max_m, 1.0)
+        } else if travel_m < self.travel_min_m {
+            (self.travel_min_m - travel_m, -1.0)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// Energy stored in the spring and the stops at `travel_m` relative to the design
+    /// position, J (the preload's work included, so that its change is the work done).
+    pub fn stored_energy_j(&self, travel_m: f64) -> f64 {
+        let (over, _) = self.overshoot_m(travel_m);
+        let k = self.stop_rate_n_per_m;
+        self.preload_n * travel_m
+            + 0.5 * self.wheel_rate_n_per_m * travel_m * travel_m
+            + k * (0.5 * over * over + over.powi(3) / (3.0 * STOP_PROGRESSION_M))
+    }
+
+    /// Ride rate: the wheel rate in series with the tyre's radial stiffness, N/m.
+    pub fn ride_rate_n_per_m(&self, tyre_n_per_m: f64) -> f64 {
+        let k = self.wheel_rate_n_per_m;
+        k * tyre_n_per_m / (k + tyre_n_per_m)
+    }
+}
+
+/// An anti-roll bar between two wheels of an axle: it adds k (s_a − s_b) to wheel a's force and
+/// k (s_b − s_a) to wheel b's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AntiRollBar {
+    /// The two wheels (paper order, 0-based).
+    pub wheels: [usize; 2],
+    /// Rate of differential travel, N/m.
+    pub rate_n_per_m: f64,
+}
+
+impl AntiRollBar {
+    /// The bar's force on wheel a (and minus it on wheel b), N, at travels `s_a`, `s_b`.
+    pub fn force_n(&self, s_a: f64, s_b: f64) -> f64 {
+        self.rate_n_per_m * (s_a - s_b)
+    }
+
+    /// Energy stored, ½ k (s_a − s_b)², J.
+    pub fn stored_energy_j(&self, s_a: f64, s_b: f64) -> f64 {
+        0.5 * self.rate_n_per_m * (s_a - s_b).powi(2)
+    }
+}
+
+/// Roll-centre height of a strut wheel whose contact point is `y_m` from the centre line (+
+/// left), with its strut axis `axis_cs`: the height at which the line through the contact
+/// point at right angles to the axis (in the y–z plane) crosses the centre line, y a_y / a_z, m.
+pub fn roll_centre_height_m(y_m: f64, axis_cs: &Vector3<f64>) -> f64 {
+    y_m * axis_cs.y / axis_cs.z
+}
+
+/// Steady-state roll gradient of a sprung mass `sprung_mass_kg` whose COG is `arm_m` (h′) above
+/// the roll axis, on springs and bars of total roll stiffness `roll_stiffness_n_m_per_rad`,
+/// rad per m/s²: m_s h′ / (K_φ − m_s g h′), the standard formula (rigid tyres). Infinite when
+/// the springs cannot hold the body up against its own weight's roll moment.
+pub fn roll_gradient_rad_per_mps2(
+    sprung_mass_kg: f64,
+    arm_m: f64,
+    roll_stiffness_n_m_per_rad: f64,
+    gravity_mps2: f64,
+) -> f64 {
+    let net = roll_stiffness_n_m_per_rad - sprung_mass_kg * gravity_mps2 * arm_m;
+    if net <= 0.0 {
+        return f64::INFINITY;
+    }
+    sprung_mass_kg * arm_m / net
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> SuspensionParams {
+        SuspensionParams {
+            joints: vec!["spin_fl".into()],
+            kind: SuspensionKind::Strut,
+            axis_cs: up(),
+            spring_rate_n_per_m: 40_000.0,
+            motion_ratio: 0.5,
+            preload_n: None,
+            damping_n_s_per_m: None,
+            damping_bump_n_s_per_m: Some(2_000.0),
+            damping_rebound_n_s_per_m: Some(6_000.0),
+            travel_min_m: -0.08,
+            travel_max_m: 0.06,
+            stop_rate_n_per_m: None,
+            anti_roll_bar_n_m_per_rad: None,
+            anti_roll_bar_n_per_m: None,
+        }
+    }
+
+    #[test]
+    fn rates_are_referred_to_the_wheel_by_the_motion_ratio_squared() {
+        let s = params().wheel("front", 3_000.0);
+        assert_eq!(s.wheel_rate_n_per_m, 10_000.0);
+        assert_eq!(s.bump_damping_n_s_per_m, 500.0);
+        assert_eq!(s.rebound_damping_n_s_per_m, 1_500.0);
+        assert_eq!(s.stop_rate_n_per_m, 100_000.0);
+        assert!(!s.preload_given);
+        let f = s.force(0.01, 0.2);
+        assert_eq!(f.spring_n, 3_100.0);
+        assert_eq!(f.damper_n, 100.0);
+        assert_eq!(f.stop_n, 0.0);
+        assert_eq!(s.force(0.0, -0.2).damper_n, -300.0);
+    }
+
+    #[test]
+    fn stops_are_progressive_and_their_energy_is_the_integral_of_their_force() {
+        let s = params().wheel("front", 3_000.0);
+        // 5 mm into the bump stop: k δ (1 + δ/10 mm) = 1e5 · 0.005 · 1.5.
+        assert!((s.force(0.065, 0.0).stop_n - 750.0).abs() < 1e-9);
+        assert!((s.force(-0.085, 0.0).stop_n + 750.0).abs() < 1e-9);
+        // dE/ds = spring + stop force, by central differences, in and out of the stops.
+        for travel in [-0.1, -0.03, 0.0, 0.02, 0.07] {
+            let h = 1e-7;
+            let de = (s.stored_energy_j(travel + h) - s.stored_energy_j(travel - h)) / (2.0 * h);
+            let f = s.force(travel, 0.0);
+            assert!(
+                (de - f.spring_n - f.stop_n).abs() < 1e-4,
+                "{travel}: {de} vs {f:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_values_are_refused_with_their_field() {
+        let cases: [(&str, fn(&mut SuspensionParams)); 6] = [
+            ("spring_rate_n_per_m", |p| p.spring_rate_n_per_m = 0.0),
+            ("travel_min_m", |p| p.travel_min_m = 0.02),
+            ("travel_max_m", |p| p.travel_max_m = -0.01),
+            ("damping_n_s_per_m", |p| p.damping_n_s_per_m = Some(1.0)),
+            ("axis_cs", |p| p.axis_cs = [0.0, 0.0, -1.0]),
+            ("anti_roll_bar_n_per_m", |p| {
+                p.anti_roll_bar_n_per_m = Some(1.0);
+                p.anti_roll_bar_n_m_per_rad = Some(1.0);
+            }),
+        ];
+        for (field, edit) in cases {
+            let mut p = params();
+            edit(&mut p);
+            match p.validate("front") {
+                Err(e) => assert_eq!(e.field, format!("suspension.front.{field}"), "{e}"),
+                Ok(()) => panic!("{field}: accepted"),
+            }
+        }
+        assert!(params().validate("front").is_ok());
+    }
+
+    #[test]
+    fn roll_centre_and_gradient_by_hand() {
+        assert_eq!(roll_centre_height_m(0.7, &Vector3::z()), 0.0);
+        // Top of a left strut leaning 0.1 rad outward: 0.7 tan(0.1) above the ground.
+        let a = Vector3::new(0.0, 0.1_f64.sin(), 0.1_f64.cos());
+        assert!((roll_centre_height_m(0.7, &a) - 0.7 * 0.1_f64.tan()).abs() < 1e-12);
+        // 1000 kg, 0.5 m arm, 60 kN m/rad: 500 / (60000 − 4905).
+        let g = roll_gradient_rad_per_mps2(1000.0, 0.5, 60_000.0, 9.81);
+        assert!((g - 500.0 / 55_095.0).abs() < 1e-15);
+        assert!(roll_gradient_rad_per_mps2(1000.0, 0.5, 4_000.0, 9.81).is_infinite());
+    }
+}
