@@ -903,6 +903,24 @@ fn vehicle(
                 "wheel_inertia_kgm2": w.wheel_inertia_kgm2,
                 "spin_inertia_kgm2": w.spin_inertia_kgm2(),
                 "equivalent_inertia_kgm2": w.motor.as_ref().map(|_| w.equivalent_inertia_kgm2()),
+                "unsprung_mass_kg": model.unsprung_mass_kg(w.number - 1),
+                "tyre_radial_stiffness_n_per_m": w.tyre.radial_stiffness_n_per_m,
+                "suspension": model.suspension[w.number - 1].as_ref().map(|s| serde_json::json!({
+                    "group": s.group,
+                    "kind": s.kind,
+                    "axis_cs": [s.axis_cs.x, s.axis_cs.y, s.axis_cs.z],
+                    "stiffness_n_per_m": s.wheel_rate_n_per_m,
+                    // One rate for both directions; null when bump and rebound differ.
+                    "damping_n_s_per_m": (s.bump_damping_n_s_per_m == s.rebound_damping_n_s_per_m).then_some(s.bump_damping_n_s_per_m),
+                    "damping_bump_n_s_per_m": s.bump_damping_n_s_per_m,
+                    "damping_rebound_n_s_per_m": s.rebound_damping_n_s_per_m,
+                    "travel_min_m": s.travel_min_m,
+                    "travel_max_m": s.travel_max_m,
+                    "motion_ratio": s.motion_ratio,
+                    "stop_rate_n_per_m": s.stop_rate_n_per_m,
+                    "preload_n": s.preload_n,
+                    "preload_from_statics": !s.preload_given,
+                })),
                 "static_load_statics_n": zs,
                 "static_load_physics_n": zp,
                 "cornering_stiffness_n_per_rad": c_alpha,
@@ -957,6 +975,31 @@ fn vehicle(
                     "capacity_nm": b.capacity_nm(i),
                 })).collect::<Vec<_>>(),
             })),
+            "suspension": model.suspension_summary().map(|sum| {
+                let axle = |a: &evsim_vehicle::AxleSuspension| serde_json::json!({
+                    "wheels": a.wheels.iter().map(|i| i + 1).collect::<Vec<_>>(),
+                    "track_m": a.track_m,
+                    "roll_stiffness_n_m_per_rad": a.roll_stiffness_n_m_per_rad,
+                    "tyre_roll_stiffness_n_m_per_rad": a.tyre_roll_stiffness_n_m_per_rad,
+                    "roll_centre_height_m": a.roll_centre_height_m,
+                    "ride_frequency_hz": a.ride_frequency_hz,
+                    "unsprung_mass_kg": a.unsprung_mass_kg,
+                });
+                serde_json::json!({
+                    "sprung_mass_kg": sum.sprung_mass_kg,
+                    "sprung_cog_height_m": sum.sprung_cog_height_m,
+                    "roll_axis_height_at_cog_m": sum.roll_axis_height_at_cog_m,
+                    "roll_arm_m": sum.roll_arm_m(),
+                    "roll_gradient_rad_per_mps2": sum.roll_gradient_rad_per_mps2(),
+                    "front_load_transfer_share": sum.front_load_transfer_share(),
+                    "front": axle(&sum.front),
+                    "rear": axle(&sum.rear),
+                })
+            }),
+            "anti_roll_bars": model.anti_roll_bars.iter().map(|b| serde_json::json!({
+                "wheels": [b.wheels[0] + 1, b.wheels[1] + 1],
+                "rate_n_per_m": b.rate_n_per_m,
+            })).collect::<Vec<_>>(),
             "mu": mu,
             "wheels": wheels,
             "ems": ems_json,
@@ -1002,6 +1045,39 @@ fn vehicle(
         "  yaw inertia       {:.3} kg m² about the COG; cornering stiffnesses at μ = {mu}",
         model.yaw_inertia_kgm2()
     );
+    for (w, s) in model.wheels.iter().zip(&model.suspension) {
+        let Some(s) = s else { continue };
+        println!(
+            "  suspension {}      [suspension.{}] strut, wheel rate {:.1} N/m, damping {:.1}/{:.1} N s/m (bump/rebound), travel [{}, {}] m, preload {:.1} N{}, unsprung {:.2} kg",
+            w.number,
+            s.group,
+            s.wheel_rate_n_per_m,
+            s.bump_damping_n_s_per_m,
+            s.rebound_damping_n_s_per_m,
+            s.travel_min_m,
+            s.travel_max_m,
+            s.preload_n,
+            if s.preload_given { " (given: the vehicle does not sit at its design height)" } else { " (from the statics)" },
+            model.unsprung_mass_kg(w.number - 1)
+        );
+    }
+    if let Some(sum) = model.suspension_summary() {
+        for (name, a) in [("front", &sum.front), ("rear", &sum.rear)] {
+            println!(
+                "  {name:<5} axle        roll stiffness {:.1} N m/rad (springs and bar), roll centre {:.4} m, ride {:.3} Hz",
+                a.roll_stiffness_n_m_per_rad, a.roll_centre_height_m, a.ride_frequency_hz
+            );
+        }
+        println!(
+            "  roll              sprung mass {:.2} kg, COG {:.4} m up, roll axis {:.4} m; gradient {:.5} rad per m/s² ({:.2}°/g), front load-transfer share {:.4} (standard formulas, rigid tyres)",
+            sum.sprung_mass_kg,
+            sum.sprung_cog_height_m,
+            sum.roll_axis_height_at_cog_m,
+            sum.roll_gradient_rad_per_mps2(),
+            sum.roll_gradient_rad_per_mps2().to_degrees() * model.gravity_mps2,
+            sum.front_load_transfer_share()
+        );
+    }
     println!(
         "  wheel  joint        r [m]   centre (chassis) [m]        motor   G       J_w+G²J_m   Z statics  Z physics [N]  C_α [N/rad]"
     );

@@ -736,6 +736,19 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
     let ay = run.col("ay_mps2")?;
     let e = run.col("lateral_error_m")?;
     let steer = run.steer(&ctx.model)?;
+    // Roll and each axle's lateral load-transfer moment Σ −y_i Z_i (positive to the right,
+    // the outside of a left turn), for the roll gradient and the front share.
+    let roll = run.col("roll_rad")?;
+    let front = ctx.model.front_wheels();
+    let mut transfer = [vec![0.0; t.len()], vec![0.0; t.len()]];
+    for (i, w) in ctx.model.wheels.iter().enumerate() {
+        let z = run.col(&format!("fz{}_n", w.number))?;
+        let axle = &mut transfer[usize::from(!front[i])];
+        for (m, z) in axle.iter_mut().zip(z) {
+            *m -= w.centre_cs.y * z;
+        }
+    }
+    let mut rolls: Vec<(f64, f64, f64)> = Vec::new();
     let mut turns: Vec<SteadyTurn> = Vec::new();
     let mut limit: Option<Value> = None;
     for (v, start) in speeds.iter().zip(&starts) {
@@ -774,6 +787,12 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
                 ))
             } else {
                 turns.push(SteadyTurn::new(v_m, r_m, ay_m, d_m, l));
+                let (roll_m, front_m, rear_m) = (
+                    window(roll).unwrap_or(0.0),
+                    window(&transfer[0]).unwrap_or(0.0),
+                    window(&transfer[1]).unwrap_or(0.0),
+                );
+                rolls.push((ay_m, roll_m, front_m / (front_m + rear_m)));
                 None
             }
         };
@@ -786,6 +805,16 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
     let window = metrics::gradient_window(0.25, 1.0);
     let fit = metrics::understeer_gradient(&turns, window);
     let gradient = fit.map(|(k, _)| k);
+    // Roll per lateral acceleration, and the front axle's share of the load-transfer moment,
+    // over the same window.
+    let in_window: Vec<&(f64, f64, f64)> = rolls
+        .iter()
+        .filter(|(ay, _, _)| (window[0]..=window[1]).contains(&ay.abs()))
+        .collect();
+    let roll_points: Vec<(f64, f64)> = in_window.iter().map(|(ay, r, _)| (*ay, *r)).collect();
+    let roll_gradient = metrics::least_squares_line(&roll_points).map(|(k, _)| k);
+    let front_share = (!in_window.is_empty())
+        .then(|| in_window.iter().map(|(_, _, f)| f).sum::<f64>() / in_window.len() as f64);
     let held = turns.last().map(|p| p.ay_mps2);
     let kinematic = l / radius;
     let ay: Vec<f64> = turns.iter().map(|p| p.ay_mps2).collect();
@@ -810,6 +839,8 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
     Ok(json!({
         "understeer_gradient_rad_per_mps2": gradient,
         "gradient_points": fit.map_or(0, |(_, n)| n),
+        "roll_gradient_rad_per_mps2": roll_gradient,
+        "front_load_transfer_share": front_share,
         "gradient_ay_range_mps2": window,
         "wheelbase_m": l,
         "kinematic_steer_rad": kinematic,

@@ -58,6 +58,30 @@ fn braked(sim: &Simulation, _: usize) -> bool {
     sim.braking().logged()
 }
 
+/// Whether wheel `i` is sprung.
+fn sprung(sim: &Simulation, i: usize) -> bool {
+    sim.model().suspension[i].is_some()
+}
+
+/// The columns of a sprung vehicle's run, after the wheels' (and before braking's).
+pub const SUSPENSION_COLUMNS: &[Column] = &[
+    Column {
+        name: "z_body_m",
+        unit: "m",
+        value: |s| s.state().chassis.body_z_ws_m,
+    },
+    Column {
+        name: "az_body_mps2",
+        unit: "m/s²",
+        value: |s| s.state().az_body_mps2,
+    },
+    Column {
+        name: "e_damper_wh",
+        unit: "Wh",
+        value: |s| s.world().damper_energy_j() / 3600.0,
+    },
+];
+
 /// The vehicle-level columns, in file order.
 pub const COLUMNS: &[Column] = &[
     Column {
@@ -320,6 +344,24 @@ pub const WHEEL_COLUMNS: &[WheelColumn] = &[
         value: |s, i| s.state().wheels[i].steer_rad,
     },
     WheelColumn {
+        name: "susp{i}_m",
+        unit: "m",
+        applies: sprung,
+        value: |s, i| s.world().suspension_states()[i].travel_m,
+    },
+    WheelColumn {
+        name: "susp{i}_mps",
+        unit: "m/s",
+        applies: sprung,
+        value: |s, i| s.world().suspension_states()[i].rate_mps,
+    },
+    WheelColumn {
+        name: "fs{i}_n",
+        unit: "N",
+        applies: sprung,
+        value: |s, i| s.world().suspension_states()[i].total_n(),
+    },
+    WheelColumn {
         name: "tb{i}_nm",
         unit: "N m",
         applies: braked,
@@ -392,6 +434,14 @@ fn layout(sim: &Simulation) -> Vec<(String, ColumnRef)> {
             }
         }
     }
+    if sim.model().is_sprung() {
+        out.extend(
+            SUSPENSION_COLUMNS
+                .iter()
+                .enumerate()
+                .map(|(k, c)| (c.name.to_string(), ColumnRef::Suspension(k))),
+        );
+    }
     if sim.braking().logged() {
         out.extend(
             BRAKING_COLUMNS
@@ -415,6 +465,7 @@ fn layout(sim: &Simulation) -> Vec<(String, ColumnRef)> {
 enum ColumnRef {
     Vehicle(usize),
     Wheel(usize, usize),
+    Suspension(usize),
     Braking(usize),
     Vectoring(usize),
 }
@@ -661,6 +712,7 @@ impl TimeSeriesWriter {
         let values = self.layout.iter().map(|c| match *c {
             ColumnRef::Vehicle(k) => (COLUMNS[k].value)(sim),
             ColumnRef::Wheel(k, i) => (WHEEL_COLUMNS[k].value)(sim, i),
+            ColumnRef::Suspension(k) => (SUSPENSION_COLUMNS[k].value)(sim),
             ColumnRef::Braking(k) => (BRAKING_COLUMNS[k].value)(sim),
             ColumnRef::Vectoring(k) => (VECTORING_COLUMNS[k].value)(sim),
         });
@@ -893,6 +945,9 @@ pub struct Summary {
     /// Energy the friction brakes dissipated, Wh (runs with a `[braking]` table).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub friction_brake_energy_wh: Option<f64>,
+    /// Energy the suspension dampers dissipated, Wh (sprung vehicles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damper_energy_wh: Option<f64>,
     /// Final state of charge.
     pub final_soc: f64,
     /// Distance of the COG, m.
@@ -959,6 +1014,10 @@ impl Summary {
                 .braking()
                 .logged()
                 .then_some(st.friction_brake_energy_j / 3600.0),
+            damper_energy_wh: sim
+                .model()
+                .is_sprung()
+                .then(|| sim.world().damper_energy_j() / 3600.0),
             final_soc: st.battery.soc,
             distance_m: sim.distance_m(),
             duration_s: st.t_s,

@@ -220,6 +220,9 @@ pub struct RunState {
     /// velocity over the step) along the road-plane lateral axis, as an accelerometer at the
     /// COG would read it without gravity, m/s².
     pub ay_mps2: f64,
+    /// Latest vertical acceleration of the chassis body's centre of mass (finite difference of
+    /// its vertical velocity over the step, gravity not included), m/s².
+    pub az_body_mps2: f64,
     /// Latest chassis motion.
     pub chassis: ChassisMotion,
     /// Yaw, continuous (unwrapped: a vehicle two laps round a circle is at 4π), rad.
@@ -624,6 +627,7 @@ impl Simulation {
                 })
                 .sum();
             self.state.ay_mps2 = dv / dt;
+            self.state.az_body_mps2 = (now.body_vz_mps - prev.body_vz_mps) / dt;
         }
         self.state.yaw_rad += evsim_road::wrap_angle(now.yaw_rad - prev.yaw_rad);
         self.state.chassis = now;
@@ -1087,6 +1091,7 @@ fn initial_state(
         vx_mps: world.forward_speed_mps(model),
         ax_mps2: 0.0,
         ay_mps2: 0.0,
+        az_body_mps2: 0.0,
         yaw_rad: chassis.yaw_rad,
         chassis,
         path: PathState::default(),

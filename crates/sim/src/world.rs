@@ -339,6 +339,10 @@ pub struct ChassisMotion {
     pub vy_mps: f64,
     /// That lateral axis (road normal × heading), world frame.
     pub lateral_axis_ws: [f64; 3],
+    /// Height of the chassis body's centre of mass (the sprung body of a sprung vehicle), m.
+    pub body_z_ws_m: f64,
+    /// Its vertical velocity, m/s.
+    pub body_vz_mps: f64,
 }
 
 /// How a wheel's steering is actuated in the scene.
@@ -962,6 +966,8 @@ impl VehicleWorld {
             vx_mps: v.dot(heading),
             vy_mps: v.dot(lateral),
             lateral_axis_ws: [lateral.x, lateral.y, lateral.z],
+            body_z_ws_m: self.com_ws(0).z,
+            body_vz_mps: rb.linvel().z,
         }
     }
 
