@@ -174,7 +174,7 @@ enum Command {
         json: bool,
     },
     /// Run a standard manoeuvre (constant-radius, step-steer, double-lane-change,
-    /// sine-with-dwell, straight-braking, mu-split-braking, tip-over); write its runs, its
+    /// sine-with-dwell, straight-braking, mu-split-braking, tip-over, bump, rough-road); write its runs, its
     /// figure and DIR/maneuver.json with the metrics.
     Maneuver {
         /// The manoeuvre.
@@ -1057,7 +1057,11 @@ fn vehicle(
             s.travel_min_m,
             s.travel_max_m,
             s.preload_n,
-            if s.preload_given { " (given: the vehicle does not sit at its design height)" } else { " (from the statics)" },
+            if s.preload_given {
+                " (given: the vehicle does not sit at its design height)"
+            } else {
+                " (from the statics)"
+            },
             model.unsprung_mass_kg(w.number - 1)
         );
     }

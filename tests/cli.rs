@@ -849,7 +849,7 @@ fn bench_runs_and_reports_its_measures() {
 
 #[test]
 fn readme_documents_every_output_column_with_its_unit() {
-    use evsim_sim::output::{COLUMNS, VECTORING_COLUMNS, WHEEL_COLUMNS};
+    use evsim_sim::output::{COLUMNS, SUSPENSION_COLUMNS, VECTORING_COLUMNS, WHEEL_COLUMNS};
     let readme = std::fs::read_to_string(repo().join("README.md")).unwrap_or_default();
     // Rows of the column table: | `name`, `name` | unit | meaning |
     let rows: Vec<(String, String)> = readme
@@ -864,6 +864,7 @@ fn readme_documents_every_output_column_with_its_unit() {
         .iter()
         .map(|c| (c.name, c.unit))
         .chain(WHEEL_COLUMNS.iter().map(|c| (c.name, c.unit)))
+        .chain(SUSPENSION_COLUMNS.iter().map(|c| (c.name, c.unit)))
         .chain(VECTORING_COLUMNS.iter().map(|c| (c.name, c.unit)));
     for (name, unit) in names {
         let quoted = format!("`{name}`");

@@ -53,6 +53,81 @@ pub fn least_squares_line(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     })
 }
 
+/// The frequency and damping ratio of a free decay.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Decay {
+    /// Damped frequency from the zero crossings, Hz.
+    pub frequency_hz: f64,
+    /// Damping ratio from the logarithmic decrement over a whole period.
+    pub damping_ratio: f64,
+}
+
+/// A free decay `y(t)` about its final value (the mean of its last fifth): the damped
+/// frequency from its first three zero crossings (a period and a half) and the damping ratio
+/// from the decrement over a period between extremes of one sign, e_{k+2}/e_k =
+/// exp(−2π ζ/√(1 − ζ²)), the mean of the first two (insensitive to an error in the final
+/// value). `None` without four crossings.
+pub fn free_decay(t: &[f64], y: &[f64]) -> Option<Decay> {
+    let tail = (y.len() / 5).max(1);
+    let rest = y[y.len().checked_sub(tail)?..].iter().sum::<f64>() / tail as f64;
+    let d: Vec<f64> = y.iter().map(|v| v - rest).collect();
+    let mut zeros = Vec::new();
+    for k in 1..d.len() {
+        if d[k - 1] != 0.0 && d[k - 1].signum() != d[k].signum() {
+            let frac = d[k - 1] / (d[k - 1] - d[k]);
+            zeros.push((k - 1, t[k - 1] + frac * (t[k] - t[k - 1])));
+        }
+    }
+    if zeros.len() < 5 {
+        return None;
+    }
+    let half_period = (zeros[3].1 - zeros[0].1) / 3.0;
+    let extreme = |k: usize| {
+        d[zeros[k].0..=zeros[k + 1].0]
+            .iter()
+            .fold(0.0_f64, |m, v| if v.abs() > m.abs() { *v } else { m })
+    };
+    let delta = ((extreme(0) / extreme(2)).ln() + (extreme(1) / extreme(3)).ln()) / 2.0;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    Some(Decay {
+        frequency_hz: 1.0 / (2.0 * half_period),
+        damping_ratio: delta / (two_pi * two_pi + delta * delta).sqrt(),
+    })
+}
+
+/// ISO 2631-1's frequency-weighted RMS a_w of a vertical acceleration record sampled every
+/// `dt_s` (its mean removed), with the W_k weighting ([`evsim_road::spectrum::iso2631_wk`])
+/// applied to its Fourier transform (zero-padded to a power of two), m/s². Parseval: a_w² =
+/// Σ_k |W_k(f_k) X_k|² / (M N) for N samples padded to M.
+pub fn iso2631_weighted_rms(a: &[f64], dt_s: f64) -> f64 {
+    let n = a.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let m = n.next_power_of_two();
+    let mean = a.iter().sum::<f64>() / n as f64;
+    let mut re: Vec<f64> = a
+        .iter()
+        .map(|v| v - mean)
+        .chain(std::iter::repeat_n(0.0, m - n))
+        .collect();
+    let mut im = vec![0.0; m];
+    evsim_road::spectrum::fft_in_place(&mut re, &mut im, false);
+    let df = 1.0 / (m as f64 * dt_s);
+    let energy: f64 = (0..m)
+        .map(|k| {
+            let f = k.min(m - k) as f64 * df;
+            let w = if f > 0.0 {
+                evsim_road::spectrum::iso2631_wk(f)
+            } else {
+                0.0
+            };
+            w * w * (re[k] * re[k] + im[k] * im[k])
+        })
+        .sum();
+    (energy / (m as f64 * n as f64)).sqrt()
+}
+
 /// One steady point of the constant-radius test (ISO 4138).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SteadyTurn {
@@ -343,6 +418,35 @@ mod tests {
         assert_eq!(first_reaching(&t, &y, 11.0, 0.0), None);
         assert_eq!(mean_over(&t, &y, 0.5, 2.0), Some(5.0));
         assert_eq!(mean_rate(&t, &y, 0.0, 0.5), Some(10.0));
+    }
+
+    #[test]
+    fn a_damped_sine_decays_at_its_frequency_and_damping() {
+        let (zeta, f) = (0.2_f64, 1.5);
+        let wd = 2.0 * std::f64::consts::PI * f;
+        let sigma = zeta * wd / (1.0 - zeta * zeta).sqrt();
+        let t: Vec<f64> = (0..8000).map(|k| k as f64 * 0.001).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|t| 0.3 + (-sigma * t).exp() * (wd * t).cos())
+            .collect();
+        let d = free_decay(&t, &y).unwrap_or_else(|| panic!("no decay"));
+        assert!((d.frequency_hz / f - 1.0).abs() < 2e-3, "{d:?}");
+        assert!((d.damping_ratio / zeta - 1.0).abs() < 1e-2, "{d:?}");
+        assert!(free_decay(&t, &vec![1.0; t.len()]).is_none());
+    }
+
+    #[test]
+    fn the_weighted_rms_of_a_sine_is_its_rms_times_the_weighting() {
+        // 4 Hz, amplitude 2: RMS √2, W_k(4 Hz) = 0.967 (ISO 2631-1 Table 3).
+        let dt = 0.002;
+        let a: Vec<f64> = (0..10_000)
+            .map(|k| 2.0 * (2.0 * std::f64::consts::PI * 4.0 * k as f64 * dt).sin())
+            .collect();
+        let rms = iso2631_weighted_rms(&a, dt);
+        let expected = 2f64.sqrt() * evsim_road::spectrum::iso2631_wk(4.0);
+        assert!((rms / expected - 1.0).abs() < 0.01, "{rms} vs {expected}");
+        assert!((evsim_road::spectrum::iso2631_wk(4.0) - 0.967).abs() < 0.03);
     }
 
     #[test]

@@ -15,8 +15,12 @@
 //!   right on low friction: full braking on the friction brakes, with and without ABS, with and
 //!   without a lane-keeping driver.
 //! - `tip-over`: a slow steer ramp at constant speed to wheel lift and rollover.
+//! - `bump`: a half-sine bump at speed, and the body's free decay after it (sprung vehicles).
+//! - `rough-road`: an ISO 8608 road of a class at speed: ISO 2631-1 weighted body acceleration,
+//!   dynamic wheel loads, wheel lift (sprung vehicles).
 
 pub mod metrics;
+mod ride;
 pub mod track;
 
 use std::collections::BTreeMap;
@@ -60,10 +64,14 @@ pub enum Maneuver {
     MuSplitBraking,
     /// Steer ramp to rollover.
     TipOver,
+    /// A half-sine bump at speed (sprung vehicles).
+    Bump,
+    /// An ISO 8608 rough road at speed (sprung vehicles).
+    RoughRoad,
 }
 
 /// Every manoeuvre with its command-line name.
-pub const MANEUVERS: [(&str, Maneuver); 7] = [
+pub const MANEUVERS: [(&str, Maneuver); 9] = [
     ("constant-radius", Maneuver::ConstantRadius),
     ("step-steer", Maneuver::StepSteer),
     ("double-lane-change", Maneuver::DoubleLaneChange),
@@ -71,6 +79,8 @@ pub const MANEUVERS: [(&str, Maneuver); 7] = [
     ("straight-braking", Maneuver::StraightBraking),
     ("mu-split-braking", Maneuver::MuSplitBraking),
     ("tip-over", Maneuver::TipOver),
+    ("bump", Maneuver::Bump),
+    ("rough-road", Maneuver::RoughRoad),
 ];
 
 /// A manoeuvre parameter settable with `--set NAME=VALUE`.
@@ -253,6 +263,8 @@ impl Maneuver {
             }
             Self::MuSplitBraking => "ISO 14512 (straight-line braking on μ-split)",
             Self::TipOver => "quasi-steady steer ramp to rollover",
+            Self::Bump => "half-sine bump and free decay",
+            Self::RoughRoad => "ISO 8608 road, ISO 2631-1 weighted acceleration",
         }
     }
 
@@ -265,6 +277,8 @@ impl Maneuver {
             Self::StraightBraking => STRAIGHT_BRAKING,
             Self::MuSplitBraking => MU_SPLIT_BRAKING,
             Self::TipOver => TIP_OVER,
+            Self::Bump => ride::BUMP,
+            Self::RoughRoad => ride::ROUGH_ROAD,
         }
     }
 
@@ -279,6 +293,8 @@ impl Maneuver {
             // ISO 3888-2 and FMVSS 126: 80 km/h.
             Self::DoubleLaneChange | Self::SineWithDwell => 80.0 / 3.6,
             Self::TipOver => 15.0,
+            Self::Bump => 10.0,
+            Self::RoughRoad => 20.0,
         }
     }
 }
@@ -595,6 +611,8 @@ fn run(mut ctx: Ctx) -> Result<Value, AppError> {
         Maneuver::StraightBraking => straight_braking(ctx)?,
         Maneuver::MuSplitBraking => mu_split_braking(ctx)?,
         Maneuver::TipOver => tip_over(ctx)?,
+        Maneuver::Bump => ride::bump(ctx)?,
+        Maneuver::RoughRoad => ride::rough_road(ctx)?,
     };
     let doc = json!({
         "maneuver": ctx.maneuver.name(),

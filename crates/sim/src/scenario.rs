@@ -97,6 +97,10 @@ pub struct Scenario {
     /// regenerated and friction-brake energy.
     #[serde(default)]
     pub braking: Option<evsim_control::braking::BrakingConfig>,
+    /// What lies on the road plane: obstacles, an ISO 8608 random road, a heightfield (CSV or
+    /// OpenCRG). Absent: the plane alone.
+    #[serde(default)]
+    pub road: Option<evsim_road::profile::RoadConfig>,
 }
 
 /// `[start]`: the COG's start on the path.
@@ -615,6 +619,8 @@ pub struct ResolvedScenario {
     pub duration_s: f64,
     /// Suspicious but valid values, one line each (the CLI prints them as warnings).
     pub warnings: Vec<String>,
+    /// The compiled road profile of `[road]`, if any.
+    pub road: Option<std::sync::Arc<evsim_road::profile::RoadProfile>>,
 }
 
 impl Scenario {
@@ -815,6 +821,17 @@ impl Scenario {
                 "a vehicle starting at rest would never move: give a speed > 0 at s = 0 or an initial_speed_mps",
             ));
         }
+        let road = match &self.road {
+            Some(config) => Some(std::sync::Arc::new(
+                evsim_road::profile::RoadProfile::compile(config, dir).map_err(|e| match e {
+                    evsim_road::profile::ProfileError::Field(e) => SimError::field(file, e),
+                    evsim_road::profile::ProfileError::File { file, message } => {
+                        SimError::parse(file, message)
+                    }
+                })?,
+            )),
+            None => None,
+        };
         let warnings = self.warnings(&reference, duration_s);
         let name = self.name.clone().unwrap_or_else(|| {
             file.file_stem()
@@ -832,6 +849,7 @@ impl Scenario {
             steer_schedule,
             duration_s,
             warnings,
+            road,
             scenario: self,
         })
     }

@@ -471,7 +471,7 @@ impl Simulation {
                 })
             }
         };
-        let world = VehicleWorld::build(
+        let mut world = VehicleWorld::build(
             &model,
             &WorldSetup {
                 dt_s: s.control_period_s,
@@ -482,6 +482,9 @@ impl Simulation {
                 surface: s.surface,
             },
         );
+        if let Some(road) = &scenario.road {
+            world.set_road(road.clone());
+        }
         let path = match (&scenario.path, &s.start) {
             (Some(p), _) => p.clone(),
             // A start without a path: on the world x axis, at s = x.

@@ -3,6 +3,7 @@
 //! Tyre forces, motor torques and drag are applied as external forces every step; wheels have no
 //! rapier contacts.
 
+use evsim_road::profile::RoadProfile;
 use evsim_tyre::{
     ContactKinematics, TransientSlip, TyreForces, radial_force, rolling_resistance_moment_nm,
 };
@@ -11,6 +12,20 @@ use evsim_vehicle::{FieldError, JointKind, MassProps, SteerJoint, VehicleModel, 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use rapier3d_f64::parry::query::Ray;
 use rapier3d_f64::prelude::*;
+use std::sync::Arc;
+
+/// Road heights per wheel radius along a wheel's heading, for its contact on a road profile.
+pub const ENVELOPE_SAMPLES_PER_RADIUS: usize = 40;
+
+/// Samples each side of the wheel centre within which the disc's envelope is found (0.8 r).
+const ENVELOPE_REACH_SAMPLES: usize = 32;
+
+/// Half the contact patch over which the road is averaged, in samples of r/40: 0.25 r (67 mm
+/// for a 0.27 m wheel).
+pub const PATCH_SAMPLES: usize = 10;
+
+/// Half the width over which the road's lateral slope under a wheel is measured, m.
+pub const LATERAL_SLOPE_HALF_WIDTH_M: f64 = 0.05;
 
 /// Half-extent of the road box in x and y, m: 1000 km each way from the origin.
 const ROAD_HALF_EXTENT_M: f64 = 1.0e6;
@@ -538,6 +553,8 @@ pub struct VehicleWorld {
     suspension: Vec<SuspensionState>,
     /// Energy the dampers have dissipated, J.
     damper_energy_j: f64,
+    /// What lies on the road plane (None: the plane alone, found by a ray cast).
+    road: Option<Arc<RoadProfile>>,
 }
 
 /// Kinematic quantities shared by the force computation and the measurement.
@@ -799,6 +816,7 @@ impl VehicleWorld {
             struts,
             suspension: vec![SuspensionState::default(); model.wheels.len()],
             damper_energy_j: 0.0,
+            road: None,
         };
         out.set_forward_speed(model, initial_speed_mps);
         out
@@ -1244,14 +1262,7 @@ impl VehicleWorld {
         let ((wheel_torque_nm, brake_capacity_nm), (mu, held)) = (torques, road);
         let w = &model.wheels[i];
         let f = self.wheel_frame(model, i);
-        let down = f.down(self.normal);
-        let ground = &self.world.colliders[self.ground];
-        let hit = ground.shape().cast_ray_and_get_normal(
-            ground.position(),
-            &Ray::new(f.centre, down),
-            w.radius_m,
-            true,
-        );
+        let (hit, down) = self.contact(&f, w.radius_m);
         let mut contact = WheelContact {
             mu,
             contact_x_ws_m: f.centre.x,
@@ -1262,9 +1273,7 @@ impl VehicleWorld {
         let carrier = self.carrier_body(model, i);
         // Axial torques on the wheel other than the brake's (for its static friction model).
         let mut axial_nm = wheel_torque_nm;
-        if let Some(hit) = hit {
-            let normal = hit.normal;
-            let penetration = w.radius_m - hit.time_of_impact;
+        if let Some((normal, penetration)) = hit {
             let heading = f.axle.cross(normal).normalize_or_zero();
             let lateral = normal.cross(heading);
             let fz = radial_force(&w.tyre, penetration, -f.centre_vel.dot(normal));
@@ -1334,6 +1343,95 @@ impl VehicleWorld {
         self.world.bodies[self.bodies[carrier]].add_torque(-torque, false);
         self.apply_gyroscopic(w, i, &f, body, carrier);
         contact
+    }
+
+    /// The road under a wheel of radius `radius_m`: the contact normal and the penetration of
+    /// the wheel's circle (None when airborne), and the direction from the wheel centre to its
+    /// contact point (the wheel plane's down).
+    ///
+    /// On the plane alone, a ray cast from the centre down the wheel plane against the road box.
+    /// With a [`RoadProfile`], an effective road under the tyre, then the rigid disc's envelope
+    /// of it, in the vertical plane through the wheel's horizontal heading:
+    /// - the road height (plane plus profile) every r/40 along the heading, averaged over a
+    ///   contact patch of ±[`PATCH_SAMPLES`] samples, 0.25 r (a moving average: the patch
+    ///   filters out wavelengths shorter than about its length, as a tyre's footprint does;
+    ///   a straight road is left as it is);
+    /// - within ±0.8 r of the centre, those heights joined by straight segments, and the point
+    ///   of that line nearest the centre: the wheel touches the road there, its normal is the
+    ///   direction from there to the centre, tilted across by the road's lateral slope over
+    ///   ±[`LATERAL_SLOPE_HALF_WIDTH_M`] (so the wheel bridges a crack narrower than its chord
+    ///   and climbs a cleat's edge with a force along its radius). On a plane this is the
+    ///   plane's contact exactly.
+    ///
+    /// The penetration is r less the centre's distance from that local plane; the wheel's
+    /// camber is not in the envelope.
+    fn contact(&self, f: &WheelFrame, radius_m: f64) -> (Option<(Vector, f64)>, Vector) {
+        let Some(road) = &self.road else {
+            let down = f.down(self.normal);
+            let ground = &self.world.colliders[self.ground];
+            let hit = ground.shape().cast_ray_and_get_normal(
+                ground.position(),
+                &Ray::new(f.centre, down),
+                radius_m,
+                true,
+            );
+            return (hit.map(|h| (h.normal, radius_m - h.time_of_impact)), down);
+        };
+        let e = f.axle.cross(Vector::Z).with_z(0.0).normalize_or_zero();
+        let lateral = Vector::Z.cross(e);
+        let plane = |x: f64, y: f64| -> f64 {
+            let n = self.normal;
+            -(n.x * x + n.y * y) / n.z
+        };
+        let height = |x: f64, y: f64| plane(x, y) + road.height_m(x, y);
+        // Heights every r/40 over ±(0.8 r + patch), then their moving mean over the patch.
+        let step = radius_m / ENVELOPE_SAMPLES_PER_RADIUS as f64;
+        let reach = ENVELOPE_REACH_SAMPLES as isize;
+        let patch = PATCH_SAMPLES as isize;
+        let mut raw = [0.0; 2 * (ENVELOPE_REACH_SAMPLES + PATCH_SAMPLES) + 1];
+        for (k, z) in raw.iter_mut().enumerate() {
+            let s = (k as isize - reach - patch) as f64 * step;
+            let p = f.centre + e * s;
+            *z = height(p.x, p.y);
+        }
+        let width = (2 * patch + 1) as f64;
+        let mut window: f64 = raw[..(2 * patch + 1) as usize].iter().sum();
+        let smoothed = |k: usize, window: f64| ((k as isize - reach) as f64 * step, window / width);
+        let cz = f.centre.z;
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        let mut a = smoothed(0, window);
+        for k in 1..=(2 * reach) as usize {
+            window += raw[k + 2 * patch as usize] - raw[k - 1];
+            let b = smoothed(k, window);
+            // Nearest point of the segment a–b to (0, c_z).
+            let (dx, dz) = (b.0 - a.0, b.1 - a.1);
+            let t = ((0.0 - a.0) * dx + (cz - a.1) * dz) / (dx * dx + dz * dz);
+            let t = t.clamp(0.0, 1.0);
+            let (qs, qz) = (a.0 + t * dx, a.1 + t * dz);
+            let d2 = qs * qs + (cz - qz) * (cz - qz);
+            if d2 < best.0 {
+                best = (d2, qs, qz);
+            }
+            a = b;
+        }
+        let (d2, qs, qz) = best;
+        let d = d2.sqrt();
+        if !(d < radius_m) || d == 0.0 {
+            return (None, f.down(self.normal));
+        }
+        let (n_s, n_z) = (-qs / d, (cz - qz) / d);
+        let q = f.centre + e * qs;
+        let w = LATERAL_SLOPE_HALF_WIDTH_M;
+        let (left, right) = (q + lateral * w, q - lateral * w);
+        let slope = (height(left.x, left.y) - height(right.x, right.y)) / (2.0 * w);
+        let normal = (e * n_s + Vector::Z * n_z - lateral * (n_z * slope)).normalize();
+        let distance = d / (1.0 + n_z * n_z * slope * slope).sqrt();
+        (Some((normal, radius_m - distance)), f.down(normal))
+    }
+
+    /// Puts `road` on the road plane (see [`Self::contact`]).
+    pub fn set_road(&mut self, road: Arc<RoadProfile>) {
+        self.road = (!road.is_empty()).then_some(road);
     }
 
     /// Body `body`'s moment of inertia about the world axis `axis` (unit), kg m².
