@@ -147,6 +147,14 @@ fn input_files(r: &ResolvedScenario) -> Vec<(&'static str, PathBuf)> {
     if let Some(DriverConfig::OpenLoop { file, .. }) = &r.scenario.driver {
         files.push(("steer_schedule", dir.join(file)));
     }
+    if let Some(h) = r
+        .scenario
+        .road
+        .as_ref()
+        .and_then(|r| r.heightfield.as_ref())
+    {
+        files.push(("heightfield", dir.join(&h.file)));
+    }
     files
 }
 

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use evsim_vehicle::detect::Discovery;
+use evsim_vehicle::suspension::SizingWheel;
 use evsim_vehicle::{BrakeParams, VehicleParams};
 
 /// The preset whose tyre and OCV shape the template scales, and its URDF (for the wheel radius
@@ -275,7 +276,83 @@ pub fn parameter_file(d: &Discovery, t: Targets) -> Result<String, String> {
     );
     let wheels: Vec<_> = d.wheels.iter().map(|w| (w.centre_cs, w.radius_m)).collect();
     let _ = writeln!(w, "\n{}", brakes_section(m, g, &d.cog_cs, &wheels));
+    let sizing: Vec<SizingWheel> = d
+        .wheels
+        .iter()
+        .zip(&d.static_loads_n)
+        .map(|(c, z)| SizingWheel {
+            joint: c.joint.clone(),
+            centre_cs: c.centre_cs,
+            radius_m: c.radius_m,
+            mass_kg: c.mass_kg,
+            static_load_n: *z,
+            tyre_n_per_m: k_tyre,
+        })
+        .collect();
+    let section = suspension_section(m, g, &d.cog_cs, &sizing);
+    let commented: Vec<String> = section
+        .lines()
+        .map(|l| {
+            if l.starts_with('#') {
+                l.to_string()
+            } else {
+                format!("# {l}")
+            }
+        })
+        .collect();
+    let _ = writeln!(
+        w,
+        "\n# Suspension, commented out: without it every wheel is rigid on the chassis (the paper's\n\
+         # model). Uncomment it for a strut at each wheel (see README, Suspension).\n{}",
+        commented.join("\n")
+    );
     Ok(s)
+}
+
+/// `[suspension.front]` and `[suspension.rear]` by [`evsim_vehicle::suspension::sized_for`],
+/// with the rule in comments (the template's, and how the shipped sprung presets' were made);
+/// a comment saying why when the rule cannot size them.
+pub fn suspension_section(
+    mass_kg: f64,
+    gravity_mps2: f64,
+    cog_cs: &nalgebra::Vector3<f64>,
+    wheels: &[SizingWheel],
+) -> String {
+    use evsim_vehicle::suspension::rule;
+    let Some(groups) = evsim_vehicle::suspension::sized_for(mass_kg, cog_cs, wheels, gravity_mps2)
+    else {
+        return "# (no suspension sized: an axle without wheels, or a tyre too soft for a 1.3-1.5 Hz ride)".into();
+    };
+    let mut out = format!(
+        "# PLACEHOLDER suspension, by the rule of a passenger car: ride frequency {} Hz front, {} Hz rear\n\
+         # for the mean sprung mass a wheel carries in statics, the wheel rate in series with the tyre;\n\
+         # damping ratio {} of that corner's body mode; a roll gradient of {} deg/g (roll axis on the\n\
+         # ground: vertical struts), {:.0} % of the roll stiffness on the front axle, the bars giving what\n\
+         # the springs do not; {} m bump and {} m rebound travel; the preload from the statics.",
+        rule::FRONT_RIDE_HZ,
+        rule::REAR_RIDE_HZ,
+        rule::DAMPING_RATIO,
+        rule::ROLL_GRADIENT_DEG_PER_G,
+        100.0 * rule::FRONT_ROLL_SHARE,
+        rule::TRAVEL_MAX_M,
+        -rule::TRAVEL_MIN_M
+    );
+    for (name, p) in groups {
+        let joints: Vec<String> = p.joints.iter().map(|j| format!("\"{j}\"")).collect();
+        let _ = write!(
+            out,
+            "\n[suspension.{name}]\njoints = [{}]\nspring_rate_n_per_m = {:.1}\ndamping_n_s_per_m = {:.1}\ntravel_min_m = {}\ntravel_max_m = {}",
+            joints.join(", "),
+            p.spring_rate_n_per_m,
+            p.damping_n_s_per_m.unwrap_or(0.0),
+            p.travel_min_m,
+            p.travel_max_m
+        );
+        if let Some(bar) = p.anti_roll_bar_n_m_per_rad {
+            let _ = write!(out, "\nanti_roll_bar_n_m_per_rad = {bar:.1}");
+        }
+    }
+    out
 }
 
 /// The `[brakes]` table of [`BrakeParams::sized_for`] with its rule in comments (the template's,

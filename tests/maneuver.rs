@@ -451,3 +451,79 @@ fn bad_requests_are_one_clear_line() {
         assert!(line.contains(says), "{name} {args:?}: {err}");
     }
 }
+
+/// The sprung four-wheel EV's files, as `maneuver` arguments.
+const SPRUNG: [&str; 4] = [
+    "--vehicle",
+    "models/four_wheel_ev.urdf",
+    "--params",
+    "models/four_wheel_ev_sprung.toml",
+];
+
+#[test]
+fn bump_decays_at_the_bodys_ride_frequencies_and_lifts_no_wheel_on_a_gentle_bump() {
+    let model = VehicleModel::load(
+        &repo().join("models/four_wheel_ev.urdf"),
+        Some(&repo().join("models/four_wheel_ev_sprung.toml")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let sum = model
+        .suspension_summary()
+        .unwrap_or_else(|| panic!("sprung"));
+    // A 1 cm bump, 1 m long, at 5 m/s: the body's free decay after it lies between the front
+    // and rear corners' ride frequencies (the heave mode of the coupled body), its damping
+    // near the rule's 0.3, and no wheel leaves the road.
+    let out = scratch("bump");
+    let mut args = SPRUNG.to_vec();
+    args.extend([
+        "--speed-mps",
+        "5",
+        "--set",
+        "height_m=0.01",
+        "--set",
+        "length_m=1.0",
+    ]);
+    let m = maneuver("bump", &out, &args);
+    let (f, zeta) = (
+        num(&m, "body_bounce_frequency_hz"),
+        num(&m, "damping_ratio"),
+    );
+    eprintln!(
+        "bump: {f:.4} Hz (corners {:.3} and {:.3} Hz), ζ {zeta:.3}, min load {:.1} N",
+        sum.front.ride_frequency_hz,
+        sum.rear.ride_frequency_hz,
+        num(&m, "min_wheel_load_n")
+    );
+    let (lo, hi) = (sum.front.ride_frequency_hz, sum.rear.ride_frequency_hz);
+    assert!(f > 0.95 * lo && f < 1.05 * hi, "{f}");
+    assert!((0.2..0.45).contains(&zeta), "{zeta}");
+    assert!(num(&m, "min_wheel_load_n") > 0.0);
+    assert!(num(&m, "peak_body_vertical_acceleration_mps2") > 0.0);
+}
+
+#[test]
+fn rough_road_weighted_acceleration_doubles_from_class_a_to_b() {
+    let run = |class: &str| {
+        let out = scratch(&format!("rough_{class}"));
+        let mut args = SPRUNG.to_vec();
+        args.extend(["--set", class, "--set", "distance_m=200"]);
+        maneuver("rough-road", &out, &args)
+    };
+    let (a, b) = (run("class=1"), run("class=2"));
+    let (wa, wb) = (
+        num(&a, "iso2631_weighted_rms_mps2"),
+        num(&b, "iso2631_weighted_rms_mps2"),
+    );
+    eprintln!(
+        "rough road at 20 m/s: a_w class A {wa:.4}, class B {wb:.4} m/s² (ratio {:.4})",
+        wb / wa
+    );
+    // Four times the PSD, the same phases: twice the response while the car stays linear (on
+    // its tyres, off its stops).
+    assert!((wb / wa - 2.0).abs() < 0.1, "{wa} {wb}");
+    assert_eq!(num(&b, "max_off_ground_share"), 0.0);
+    for w in b["wheels"].as_array().into_iter().flatten() {
+        let dlc = num(w, "dynamic_load_coefficient");
+        assert!(dlc > 0.0 && dlc < 0.5, "{w}");
+    }
+}

@@ -235,8 +235,8 @@ fn steady_turn(model: &VehicleModel, speed_mps: f64, steer_rad: f64) -> Turn {
             out.ay_mps2 += c.vx_mps.hypot(c.vy_mps) * c.yaw_rate_radps;
             out.yaw_rate_radps += c.yaw_rate_radps;
             out.roll_rad += c.roll_rad;
-            for i in 0..n {
-                out.fz_n[i] += contacts[i].fz_n;
+            for (i, contact) in contacts.iter().enumerate() {
+                out.fz_n[i] += contact.fz_n;
                 out.travel_m[i] += w.suspension_states()[i].travel_m;
             }
         }
@@ -358,5 +358,199 @@ fn steady_roll_against_the_formulas(model: &VehicleModel, rigid_tyres: bool) {
             close(measured_transfer[k], predicted_transfer[k]),
             "axle {k} transfer"
         );
+    }
+}
+
+/// The quarter car's body acceleration per road displacement at angular frequency `w`
+/// (complex, as (re, im)): (−ω² M + iω C + K) z = (0, (k_t + iω c_t) z_r).
+fn quarter_car_acceleration_gain(
+    (m_s, m_u): (f64, f64),
+    (k, c): (f64, f64),
+    (k_t, c_t): (f64, f64),
+    w: f64,
+) -> nalgebra::Complex<f64> {
+    use nalgebra::{Complex, Matrix2, Vector2};
+    let i = Complex::new(0.0, 1.0);
+    let re = |x: f64| Complex::new(x, 0.0);
+    let a = Matrix2::new(
+        re(-w * w * m_s + k) + i * (w * c),
+        re(-k) - i * (w * c),
+        re(-k) - i * (w * c),
+        re(-w * w * m_u + k + k_t) + i * (w * (c + c_t)),
+    );
+    let f = Vector2::new(re(0.0), re(k_t) + i * (w * c_t));
+    let z = a.lu().solve(&f).unwrap_or_else(|| panic!("singular"));
+    -z[0] * (w * w)
+}
+
+/// Drives the decoupled four-wheel EV straight at `speed_mps` over an ISO 8608 road of `class`
+/// (one profile under both tracks); returns the body's vertical acceleration over the front
+/// axle and the road height under wheel 1, every step while every wheel is on the road away
+/// from its tapers.
+fn rough_road_record(class: &str, speed_mps: f64) -> (Vec<f64>, Vec<f64>, VehicleModel) {
+    use evsim_road::profile::{Iso8608Config, RoadConfig, RoadProfile, Tracks};
+    let model = load(
+        "tests/data/quarter_car_ev.urdf",
+        "tests/data/quarter_car_ev.toml",
+        &[],
+    );
+    let config = RoadConfig {
+        iso8608: Some(Iso8608Config {
+            class: class.into(),
+            seed: 3,
+            start_x_m: 5.0,
+            length_m: 1000.0,
+            wavelength_min_m: 0.1,
+            wavelength_max_m: 100.0,
+            tracks: Tracks::Correlated,
+            track_spacing_m: 1.1,
+        }),
+        ..RoadConfig::default()
+    };
+    let road = std::sync::Arc::new(
+        RoadProfile::compile(&config, &repo()).unwrap_or_else(|e| panic!("{e:?}")),
+    );
+    let n = model.wheels.len();
+    let mut w = world(&model, speed_mps);
+    w.set_road(road.clone());
+    let mut actuation = Actuation::zero(n);
+    let mu = vec![0.9; n];
+    let mut contacts = vec![WheelContact::default(); n];
+    let wheelbase = model.axle_geometry().wheelbase_m;
+    let (mut accel, mut height) = (Vec::new(), Vec::new());
+    let mut integral = 0.0;
+    let mut vz_before = None;
+    loop {
+        let error = speed_mps - w.forward_speed_mps(&model);
+        integral += error * DT_S;
+        let force = 2000.0 * error + 4000.0 * integral;
+        for i in 2..n {
+            actuation.wheel_torque_nm[i] = force * model.wheels[i].radius_m / 2.0;
+        }
+        w.step(&model, &actuation, &mu, &mut contacts);
+        let front_x = contacts[0].contact_x_ws_m;
+        let vz = w.body_point_velocity_ws([0.0, 0.0, 0.0])[2];
+        if front_x - wheelbase > 10.0 && front_x < 1000.0 {
+            if let Some(before) = vz_before {
+                accel.push((vz - before) / DT_S);
+                height.push(road.height_m(front_x, contacts[0].contact_y_ws_m));
+            }
+        } else if front_x >= 1000.0 {
+            return (accel, height, model);
+        }
+        vz_before = Some(vz);
+    }
+}
+
+#[test]
+fn rough_road_body_acceleration_is_the_quarter_cars_response_and_doubles_per_class() {
+    use evsim_road::spectrum::{fft_in_place, welch_psd};
+    let v = 20.0;
+    let (accel, height, model) = rough_road_record("B", v);
+    let s = model.suspension[0]
+        .clone()
+        .unwrap_or_else(|| panic!("sprung"));
+    let tyre = &model.wheels[0].tyre;
+    let r = model.wheels[0].radius_m;
+    let m_u = model.unsprung_mass_kg(0);
+    let m_s = model.static_wheel_loads_n()[0] / model.gravity_mps2 - m_u;
+    // The quarter car driven by the road under wheel 1 as the tyre sees it: the profile
+    // averaged over the contact patch (21 samples r/40 apart), then the gain above, applied
+    // to the record's Fourier transform (zero-padded; the response to the road before the
+    // record is left out, a second of 50).
+    let m = height.len().next_power_of_two() * 2;
+    let mean = height.iter().sum::<f64>() / height.len() as f64;
+    let mut re: Vec<f64> = height.iter().map(|h| h - mean).collect();
+    re.resize(m, 0.0);
+    let mut im = vec![0.0; m];
+    fft_in_place(&mut re, &mut im, false);
+    let df = 1.0 / (m as f64 * DT_S);
+    for k in 1..m {
+        let f = k.min(m - k) as f64 * df * if k > m / 2 { -1.0 } else { 1.0 };
+        let n_spatial = f / v;
+        let patch: f64 = (-10..=10)
+            .map(|j| (2.0 * std::f64::consts::PI * n_spatial * j as f64 * r / 40.0).cos())
+            .sum::<f64>()
+            / 21.0;
+        let g = quarter_car_acceleration_gain(
+            (m_s, m_u),
+            (s.wheel_rate_n_per_m, s.bump_damping_n_s_per_m),
+            (tyre.radial_stiffness_n_per_m, tyre.radial_damping_ns_per_m),
+            2.0 * std::f64::consts::PI * f.abs(),
+        );
+        let g = if f < 0.0 { g.conj() } else { g } * patch;
+        let x = nalgebra::Complex::new(re[k], im[k]) * g;
+        re[k] = x.re;
+        im[k] = x.im;
+    }
+    re[0] = 0.0;
+    im[0] = 0.0;
+    fft_in_place(&mut re, &mut im, true);
+    let predicted: Vec<f64> = re[..height.len()].iter().map(|x| x / m as f64).collect();
+    let skip = 1000; // the first second: the response to the road before the record
+    let (measured_psd, predicted_psd) = (
+        welch_psd(&accel[skip..], DT_S, 4096),
+        welch_psd(&predicted[skip..], DT_S, 4096),
+    );
+    let band = |psd: &[(f64, f64)], lo: f64, hi: f64| {
+        psd.iter()
+            .filter(|(f, _)| (lo..hi).contains(f))
+            .map(|(_, p)| p)
+            .sum::<f64>()
+    };
+    for (lo, hi) in [(0.5, 1.0), (1.0, 2.0), (2.0, 4.0), (4.0, 8.0), (8.0, 15.0)] {
+        let (a, b) = (band(&measured_psd, lo, hi), band(&predicted_psd, lo, hi));
+        eprintln!(
+            "{lo}–{hi} Hz: body acceleration power {a:.5e}, quarter car {b:.5e}, ratio {:.4}",
+            a / b
+        );
+        assert!((a / b - 1.0).abs() < 0.1, "{lo}–{hi} Hz: {a} vs {b}");
+    }
+    // Class A has a quarter of class B's PSD (the same phases): half its RMS.
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+    let (a_class, _, _) = rough_road_record("A", v);
+    let ratio = rms(&accel[skip..]) / rms(&a_class[skip..]);
+    eprintln!("RMS body acceleration, class B over class A: {ratio:.4}");
+    assert!((ratio - 2.0).abs() < 0.04, "{ratio}");
+}
+
+#[test]
+fn the_sprung_presets_are_sized_by_the_templates_rule() {
+    for (urdf, sprung) in [
+        (
+            "models/four_wheel_ev.urdf",
+            "models/four_wheel_ev_sprung.toml",
+        ),
+        (
+            "models/four_wheel_iwm_ev.urdf",
+            "models/four_wheel_iwm_ev_sprung.toml",
+        ),
+    ] {
+        let model = load(urdf, sprung, &[]);
+        let sized = evsim_vehicle::suspension::sized_for(
+            model.total_mass_kg(),
+            &model.cog_cs(),
+            &model.sizing_wheels(),
+            model.gravity_mps2,
+        )
+        .unwrap_or_else(|| panic!("{urdf}: not sized"));
+        let params = evsim_vehicle::VehicleParams::load(&repo().join(sprung), &[])
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (name, rule) in sized {
+            eprintln!("{sprung} [suspension.{name}] by the rule: {rule:?}");
+            let preset = params
+                .suspension
+                .get(&name)
+                .unwrap_or_else(|| panic!("{sprung}: no [suspension.{name}]"));
+            assert_eq!(preset, &rule, "{sprung} [suspension.{name}]");
+        }
+        // The rule's targets, as the model computes them.
+        let sum = model
+            .suspension_summary()
+            .unwrap_or_else(|| panic!("sprung"));
+        let deg_per_g = sum.roll_gradient_rad_per_mps2().to_degrees() * model.gravity_mps2;
+        assert!((deg_per_g - 5.0).abs() < 0.01, "{deg_per_g}");
+        assert!((sum.front.ride_frequency_hz - 1.3).abs() < 1e-3);
+        assert!((sum.rear.ride_frequency_hz - 1.5).abs() < 1e-3);
     }
 }

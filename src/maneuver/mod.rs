@@ -741,7 +741,15 @@ fn constant_radius(ctx: &mut Ctx) -> Result<Value, AppError> {
     );
     let scenario = ctx.scenario(duration, speeds.first().copied().unwrap_or(0.0), &body)?;
     let run = ctx.run(None, scenario, &[])?;
-    ctx.physical_unless_rollover(&run, "the speed steps")?;
+    // A driven wheel that lifts off in the turn and spins up under the speed controller's
+    // torque ends the series at its limit, as a rollover does (the limit says which).
+    if !run
+        .stop_reason
+        .as_ref()
+        .is_some_and(|r| r.contains("ran away"))
+    {
+        ctx.physical_unless_rollover(&run, "the speed steps")?;
+    }
     let t = run.col("t_s")?;
     let t_end = t.last().copied().unwrap_or(0.0);
     let speed: Vec<f64> = run
@@ -1550,13 +1558,29 @@ fn braking_metrics(ctx: &Ctx, run: &RunData, onset_s: f64) -> Result<Value, AppE
         }
     }
     let last = |name: &str| run.series.col(name).ok().and_then(|c| c.last().copied());
+    let mfdd = metrics::mean_fully_developed_deceleration(t, vx, s_m, onset_s);
+    // Pitch per deceleration: the mean pitch (nose down) over the MFDD window, 0.8 v₀ to
+    // 0.1 v₀, less the pitch at the onset, over the MFDD.
+    let pitch = run.col("pitch_rad")?;
+    let v0 = metrics::interp(t, vx, onset_s).unwrap_or(0.0);
+    let in_window: Vec<f64> = (0..t.len())
+        .filter(|&i| t[i] >= onset_s && vx[i] <= 0.8 * v0 && vx[i] >= 0.1 * v0)
+        .map(|i| pitch[i])
+        .collect();
+    let pitch_gradient = mfdd
+        .zip(metrics::interp(t, pitch, onset_s))
+        .and_then(|(d, p0)| {
+            (!in_window.is_empty() && d > 0.0)
+                .then(|| (in_window.iter().sum::<f64>() / in_window.len() as f64 - p0) / d)
+        });
     Ok(json!({
         "status": if stop.is_some() { "complete" } else { "did_not_stop" },
+        "pitch_gradient_rad_per_mps2": pitch_gradient,
         "brake_onset_s": onset_s,
         "speed_at_onset_mps": metrics::interp(t, vx, onset_s),
         "stopping_distance_m": stop.zip(s0).map(|(i, s0)| s_m[i] - s0),
         "time_to_stop_s": stop.map(|i| t[i] - onset_s),
-        "mean_deceleration_mps2": metrics::mean_fully_developed_deceleration(t, vx, s_m, onset_s),
+        "mean_deceleration_mps2": mfdd,
         "peak_slip": peak_slip,
         "locked_wheels": locked,
         "max_abs_heading_error_rad": max_heading,

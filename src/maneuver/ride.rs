@@ -80,7 +80,7 @@ fn front_axle_and_wheelbase(ctx: &Ctx) -> (f64, f64) {
 pub(super) fn bump(ctx: &mut Ctx) -> Result<Value, AppError> {
     require_sprung(ctx)?;
     let v = ctx.speed_mps;
-    if !(v > 0.0) {
+    if !(v.is_finite() && v > 0.0) {
         return Err(missing(ctx, "--speed-mps must be > 0"));
     }
     let (h, len, dist, settle) = (
@@ -89,6 +89,11 @@ pub(super) fn bump(ctx: &mut Ctx) -> Result<Value, AppError> {
         ctx.p("distance_m"),
         ctx.p("settle_s"),
     );
+    for (name, value) in [("distance_m", dist), ("settle_s", settle)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(missing(ctx, &format!("{name} = {value}: must be > 0")));
+        }
+    }
     let (front_x, wheelbase) = front_axle_and_wheelbase(ctx);
     let x0 = front_x + dist;
     // The rear wheels leave the bump when the front axle is a wheelbase and a length past it.
@@ -164,7 +169,7 @@ pub(super) fn bump(ctx: &mut Ctx) -> Result<Value, AppError> {
 pub(super) fn rough_road(ctx: &mut Ctx) -> Result<Value, AppError> {
     require_sprung(ctx)?;
     let v = ctx.speed_mps;
-    if !(v > 0.0) {
+    if !(v.is_finite() && v > 0.0) {
         return Err(missing(ctx, "--speed-mps must be > 0"));
     }
     let class_index = ctx.p("class");
@@ -179,7 +184,7 @@ pub(super) fn rough_road(ctx: &mut Ctx) -> Result<Value, AppError> {
             )
         })?;
     let (dist, run_up, seed) = (ctx.p("distance_m"), ctx.p("run_up_m"), ctx.p("seed"));
-    if !(dist > 20.0) {
+    if !(dist.is_finite() && dist > 20.0) {
         return Err(missing(
             ctx,
             "distance_m must exceed 20 m (two 5 m tapers and more)",

@@ -116,7 +116,7 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
         key("LONG_SECTION_V_INCREMENT"),
     ) {
         (Some((r, _)), Some((l, n)), _) => {
-            if !(l > r) {
+            if !(l.is_finite() && r.is_finite() && l > r) {
                 return Err(format!("line {n}: LONG_SECTION_V_LEFT = {l} must exceed LONG_SECTION_V_RIGHT = {r}"));
             }
             (r, (l - r) / (nv - 1) as f64)
@@ -137,7 +137,7 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
         .map(|(i, l)| (separator + i + 2, *l))
         .filter(|(_, l)| !l.trim().is_empty())
         .collect();
-    if data.is_empty() || data.len() % records_per_row != 0 {
+    if data.is_empty() || !data.len().is_multiple_of(records_per_row) {
         return Err(format!(
             "{} data records: not a whole number of cross sections of {nv} values ({records_per_row} record(s) each)",
             data.len()
@@ -203,15 +203,7 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
             z[iv * nu + iu] = filled;
         }
     }
-    Ok(HeightGrid {
-        x0_m: 0.0,
-        y0_m: v_right,
-        dx_m: du,
-        dy_m: dv,
-        nx: nu,
-        ny: nv,
-        z_m: z,
-    })
+    HeightGrid::new((0.0, v_right), (du, dv), (nu, nv), z)
 }
 
 #[cfg(test)]
@@ -227,8 +219,10 @@ mod tests {
     #[test]
     fn reads_asams_straight_sample() {
         let g = read_crg(&sample()).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!((g.nx, g.ny), (23, 7));
-        assert_eq!((g.dx_m, g.dy_m, g.y0_m), (1.0, 0.5, -1.5));
+        assert_eq!(g.size(), (23, 7));
+        // Long sections 0.5 m apart from v = −1.5 m; cross sections 1 m apart.
+        assert_eq!((g.height_m(0.0, -1.5), g.height_m(22.0, 1.5)), (0.0, 0.0));
+        assert!((g.height_m(1.0, -0.25) - 0.0111111 / 2.0).abs() < 1e-12);
         // Row u = 1 m: 0.0111111 on the reference line (v = 0) only.
         assert!((g.height_m(1.0, 0.0) - 0.0111111).abs() < 1e-12);
         assert_eq!(g.height_m(1.0, 0.5), 0.0);

@@ -306,7 +306,7 @@ struct SampledTracks {
 /// Linear interpolation of samples every `dx` from `x0`; 0 outside.
 fn sampled_at(samples: &[f64], x0: f64, dx: f64, x: f64) -> f64 {
     let u = (x - x0) / dx;
-    if !(u >= 0.0) || u >= (samples.len() - 1) as f64 {
+    if !(u.is_finite() && u >= 0.0) || u >= (samples.len() - 1) as f64 {
         return 0.0;
     }
     let j = u as usize;
@@ -344,38 +344,75 @@ pub struct HeightfieldConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct HeightGrid {
     /// x of the first column, m.
-    pub x0_m: f64,
+    x0_m: f64,
     /// y of the first row, m.
-    pub y0_m: f64,
+    y0_m: f64,
     /// Spacing along x, m.
-    pub dx_m: f64,
+    dx_m: f64,
     /// Spacing along y, m.
-    pub dy_m: f64,
-    /// Nodes along x.
-    pub nx: usize,
-    /// Nodes along y.
-    pub ny: usize,
+    dy_m: f64,
+    /// Nodes along x (≥ 2).
+    nx: usize,
+    /// Nodes along y (≥ 2).
+    ny: usize,
     /// Heights, row-major in y: `z[iy * nx + ix]`, m.
-    pub z_m: Vec<f64>,
+    z_m: Vec<f64>,
 }
 
 impl HeightGrid {
+    /// A grid of `nx` × `ny` nodes (at least 2 × 2) from (`x0_m`, `y0_m`), `dx_m` and `dy_m`
+    /// apart (> 0), heights `z_m[iy * nx + ix]` (finite).
+    pub fn new(
+        (x0_m, y0_m): (f64, f64),
+        (dx_m, dy_m): (f64, f64),
+        (nx, ny): (usize, usize),
+        z_m: Vec<f64>,
+    ) -> Result<Self, String> {
+        if nx < 2 || ny < 2 || z_m.len() != nx * ny {
+            return Err(format!(
+                "{nx} × {ny} nodes with {} heights: need at least 2 × 2, one height each",
+                z_m.len()
+            ));
+        }
+        if !(dx_m > 0.0 && dy_m > 0.0 && dx_m.is_finite() && dy_m.is_finite()) {
+            return Err(format!("spacing {dx_m} × {dy_m} m: must be > 0"));
+        }
+        if !(x0_m.is_finite() && y0_m.is_finite()) || z_m.iter().any(|z| !z.is_finite()) {
+            return Err("the grid's origin and heights must be finite".into());
+        }
+        Ok(Self {
+            x0_m,
+            y0_m,
+            dx_m,
+            dy_m,
+            nx,
+            ny,
+            z_m,
+        })
+    }
+
+    /// Nodes along x and y.
+    pub fn size(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// The grid moved by (`dx_m`, `dy_m`).
+    pub fn shifted(mut self, dx_m: f64, dy_m: f64) -> Self {
+        self.x0_m += dx_m;
+        self.y0_m += dy_m;
+        self
+    }
+
     /// Bilinear height at (x, y), m (edges held outside).
     pub fn height_m(&self, x: f64, y: f64) -> f64 {
-        let coord = |v: f64, v0: f64, d: f64, n: usize| {
-            if n < 2 {
-                return (0, 0.0);
-            }
-            let u = ((v - v0) / d).clamp(0.0, (n - 1) as f64);
-            let i = (u as usize).min(n - 2);
-            (i, u - i as f64)
-        };
-        let (ix, fx) = coord(x, self.x0_m, self.dx_m, self.nx);
-        let (iy, fy) = coord(y, self.y0_m, self.dy_m, self.ny);
-        let at = |i: usize, j: usize| self.z_m[(j.min(self.ny - 1)) * self.nx + i.min(self.nx - 1)];
-        let low = at(ix, iy) * (1.0 - fx) + at(ix + 1, iy) * fx;
-        let high = at(ix, iy + 1) * (1.0 - fx) + at(ix + 1, iy + 1) * fx;
-        low * (1.0 - fy) + high * fy
+        let u = ((x - self.x0_m) / self.dx_m).clamp(0.0, (self.nx - 1) as f64);
+        let v = ((y - self.y0_m) / self.dy_m).clamp(0.0, (self.ny - 1) as f64);
+        let (i, j) = ((u as usize).min(self.nx - 2), (v as usize).min(self.ny - 2));
+        let (fu, fv) = (u - i as f64, v - j as f64);
+        let (row, z) = (j * self.nx + i, &self.z_m);
+        let low = z[row] + (z[row + 1] - z[row]) * fu;
+        let high = z[row + self.nx] + (z[row + self.nx + 1] - z[row + self.nx]) * fu;
+        low + (high - low) * fv
     }
 
     /// Reads a `x_m,y_m,z_m` CSV grid (see [`HeightfieldConfig::file`]). Errors name the line.
@@ -457,15 +494,7 @@ impl HeightGrid {
                 y0 + (k / nx) as f64 * dy
             ));
         }
-        Ok(Self {
-            x0_m: x0,
-            y0_m: y0,
-            dx_m: dx,
-            dy_m: dy,
-            nx,
-            ny,
-            z_m: z,
-        })
+        Self::new((x0, y0), (dx, dy), (nx, ny), z)
     }
 }
 
@@ -502,7 +531,7 @@ impl RoadProfile {
                 let is_crg = file
                     .extension()
                     .is_some_and(|e| e.eq_ignore_ascii_case("crg"));
-                let mut grid = if is_crg {
+                let grid = if is_crg {
                     crate::crg::read_crg(&text)
                 } else {
                     HeightGrid::from_csv(&text)
@@ -511,9 +540,7 @@ impl RoadProfile {
                     file: file.clone(),
                     message,
                 })?;
-                grid.x0_m += h.origin_m[0];
-                grid.y0_m += h.origin_m[1];
-                Some(grid)
+                Some(grid.shifted(h.origin_m[0], h.origin_m[1]))
             }
             None => None,
         };

@@ -989,6 +989,14 @@ impl VehicleWorld {
         }
     }
 
+    /// World velocity of the chassis body's point at `point_cs` (chassis frame), m/s.
+    pub fn body_point_velocity_ws(&self, point_cs: [f64; 3]) -> [f64; 3] {
+        let rb = &self.world.bodies[self.bodies[0]];
+        let p = rb.position().transform_point(Vector::from(point_cs));
+        let v = rb.linvel() + rb.angvel().cross(p - self.com_ws(0));
+        [v.x, v.y, v.z]
+    }
+
     /// Chassis roll relative to the road plane (about the heading), rad, positive left side up.
     pub fn roll_to_road_rad(&self) -> f64 {
         let rot = self.world.bodies[self.bodies[0]].rotation();
@@ -1379,44 +1387,51 @@ impl VehicleWorld {
         };
         let e = f.axle.cross(Vector::Z).with_z(0.0).normalize_or_zero();
         let lateral = Vector::Z.cross(e);
-        let plane = |x: f64, y: f64| -> f64 {
-            let n = self.normal;
-            -(n.x * x + n.y * y) / n.z
-        };
-        let height = |x: f64, y: f64| plane(x, y) + road.height_m(x, y);
+        let n = self.normal;
+        let (gx, gy) = (-n.x / n.z, -n.y / n.z);
+        let height = |x: f64, y: f64| gx * x + gy * y + road.height_m(x, y);
         // Heights every r/40 over ±(0.8 r + patch), then their moving mean over the patch.
         let step = radius_m / ENVELOPE_SAMPLES_PER_RADIUS as f64;
-        let reach = ENVELOPE_REACH_SAMPLES as isize;
-        let patch = PATCH_SAMPLES as isize;
+        let (reach, patch) = (ENVELOPE_REACH_SAMPLES, PATCH_SAMPLES);
         let mut raw = [0.0; 2 * (ENVELOPE_REACH_SAMPLES + PATCH_SAMPLES) + 1];
+        let first = f.centre - e * ((reach + patch) as f64 * step);
+        let (dx, dy) = (e.x * step, e.y * step);
         for (k, z) in raw.iter_mut().enumerate() {
-            let s = (k as isize - reach - patch) as f64 * step;
-            let p = f.centre + e * s;
-            *z = height(p.x, p.y);
+            *z = height(first.x + k as f64 * dx, first.y + k as f64 * dy);
         }
+        let mut smooth = [0.0; 2 * ENVELOPE_REACH_SAMPLES + 1];
+        let mut window: f64 = raw[..2 * patch + 1].iter().sum();
         let width = (2 * patch + 1) as f64;
-        let mut window: f64 = raw[..(2 * patch + 1) as usize].iter().sum();
-        let smoothed = |k: usize, window: f64| ((k as isize - reach) as f64 * step, window / width);
+        for (k, z) in smooth.iter_mut().enumerate() {
+            if k > 0 {
+                window += raw[k + 2 * patch] - raw[k - 1];
+            }
+            *z = window / width;
+        }
+        // The nearest point of the line through (s_k, z_k) to the centre (0, c_z) lies on a
+        // segment next to its nearest vertex (the samples are far closer together than the
+        // centre is to the road).
         let cz = f.centre.z;
+        let s_of = |k: usize| (k as f64 - reach as f64) * step;
+        let nearest = (0..smooth.len())
+            .map(|k| (k, s_of(k).powi(2) + (cz - smooth[k]).powi(2)))
+            .fold((0, f64::INFINITY), |m, x| if x.1 < m.1 { x } else { m })
+            .0;
         let mut best = (f64::INFINITY, 0.0, 0.0);
-        let mut a = smoothed(0, window);
-        for k in 1..=(2 * reach) as usize {
-            window += raw[k + 2 * patch as usize] - raw[k - 1];
-            let b = smoothed(k, window);
-            // Nearest point of the segment a–b to (0, c_z).
-            let (dx, dz) = (b.0 - a.0, b.1 - a.1);
-            let t = ((0.0 - a.0) * dx + (cz - a.1) * dz) / (dx * dx + dz * dz);
+        for k in nearest.saturating_sub(1)..nearest.min(smooth.len() - 2) + 1 {
+            let (a, b) = ((s_of(k), smooth[k]), (s_of(k + 1), smooth[k + 1]));
+            let (ds, dz) = (b.0 - a.0, b.1 - a.1);
+            let t = ((-a.0) * ds + (cz - a.1) * dz) / (ds * ds + dz * dz);
             let t = t.clamp(0.0, 1.0);
-            let (qs, qz) = (a.0 + t * dx, a.1 + t * dz);
+            let (qs, qz) = (a.0 + t * ds, a.1 + t * dz);
             let d2 = qs * qs + (cz - qz) * (cz - qz);
             if d2 < best.0 {
                 best = (d2, qs, qz);
             }
-            a = b;
         }
         let (d2, qs, qz) = best;
         let d = d2.sqrt();
-        if !(d < radius_m) || d == 0.0 {
+        if !(d.is_finite() && d > 0.0 && d < radius_m) {
             return (None, f.down(self.normal));
         }
         let (n_s, n_z) = (-qs / d, (cz - qz) / d);
@@ -1694,7 +1709,7 @@ fn check_off_the_stops(model: &VehicleModel) -> Result<(), String> {
         let Some(s) = s else { continue };
         if !(st.travel_m > s.travel_min_m && st.travel_m < s.travel_max_m) {
             return Err(format!(
-                "wheel {} rests on its {} stop: travel {:.4} m at rest, limits [{}, {}] m (suspension.{}: a preload or spring rate that cannot hold the vehicle at its design height?)",
+                "wheel {} rests on its {} stop: travel {:.4} m at rest, limits [{}, {}] m ({}: suspension.{}: a preload or spring rate that cannot hold the vehicle at its design height?)",
                 model.wheels[i].number,
                 if st.travel_m >= s.travel_max_m {
                     "bump"
@@ -1704,6 +1719,7 @@ fn check_off_the_stops(model: &VehicleModel) -> Result<(), String> {
                 st.travel_m,
                 s.travel_min_m,
                 s.travel_max_m,
+                model.params_path.display(),
                 s.group
             ));
         }
@@ -1834,6 +1850,61 @@ mod tests {
                 );
                 assert!((torque.x - expected).abs() < 1e-9 * reflected, "{torque:?}");
                 assert!(torque.y.abs() < 1e-9 && torque.z.abs() < 1e-9, "{torque:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_heightfield_tilted_as_a_plane_gives_the_planes_contact() {
+        let model = preset();
+        let (grade, cross) = (4.0, -3.0);
+        let setup = |surface| WorldSetup {
+            dt_s: 0.001,
+            settings: PhysicsSettings::default(),
+            steering: SteeringJoints::Rigid,
+            initial_speed_mps: 5.0,
+            start: Some(StartPose {
+                x_m: 1.0,
+                y_m: 0.5,
+                yaw_rad: 0.3,
+            }),
+            surface,
+        };
+        let plane = VehicleWorld::build(
+            &model,
+            &setup(Surface {
+                grade_percent: grade,
+                cross_slope_percent: cross,
+            }),
+        );
+        // The same plane as a grid of heights over a flat road.
+        let mut heights = Vec::new();
+        for j in 0..81 {
+            for i in 0..81 {
+                let (x, y) = (-20.0 + 0.5 * i as f64, -20.0 + 0.5 * j as f64);
+                heights.push((grade * x + cross * y) / 100.0);
+            }
+        }
+        let grid =
+            evsim_road::profile::HeightGrid::new((-20.0, -20.0), (0.5, 0.5), (81, 81), heights)
+                .unwrap_or_else(|e| panic!("{e}"));
+        let mut field = VehicleWorld::build(&model, &setup(Surface::default()));
+        field.set_road(Arc::new(RoadProfile::of_grid(grid)));
+        // Every wheel of the vehicle placed on the plane, and lowered 1 and 5 mm into it.
+        for i in 0..model.wheels.len() {
+            let r = model.wheels[i].radius_m;
+            for sink in [0.0, 0.001, 0.005] {
+                let mut f = plane.wheel_frame(&model, i);
+                f.centre -= plane.normal * sink;
+                let (a, down_a) = plane.contact(&f, r);
+                let (b, down_b) = field.contact(&f, r);
+                let ((na, pa), (nb, pb)) = (
+                    a.unwrap_or_else(|| panic!("plane: no contact")),
+                    b.unwrap_or_else(|| panic!("grid: no contact")),
+                );
+                assert!((na - nb).length() < 1e-9, "{na:?} {nb:?}");
+                assert!((pa - pb).abs() < 1e-9, "{pa} {pb}");
+                assert!((down_a - down_b).length() < 1e-9);
             }
         }
     }

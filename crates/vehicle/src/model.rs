@@ -496,6 +496,23 @@ impl VehicleModel {
         Ok(())
     }
 
+    /// This vehicle's wheels as [`crate::suspension::sized_for`] takes them.
+    pub fn sizing_wheels(&self) -> Vec<crate::suspension::SizingWheel> {
+        let statics = self.static_wheel_loads_n();
+        self.wheels
+            .iter()
+            .enumerate()
+            .map(|(i, w)| crate::suspension::SizingWheel {
+                joint: w.joint.clone(),
+                centre_cs: w.centre_cs,
+                radius_m: w.radius_m,
+                mass_kg: self.unsprung_mass_kg(i),
+                static_load_n: statics[i],
+                tyre_n_per_m: w.tyre.radial_stiffness_n_per_m,
+            })
+            .collect()
+    }
+
     /// Whether any wheel is sprung.
     pub fn is_sprung(&self) -> bool {
         self.suspension.iter().any(Option::is_some)

@@ -208,6 +208,135 @@ impl SuspensionParams {
     }
 }
 
+/// One wheel as [`sized_for`] sees it (chassis frame, zero joint angles).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SizingWheel {
+    /// Its spin joint.
+    pub joint: String,
+    /// Its centre, m.
+    pub centre_cs: Vector3<f64>,
+    /// Its radius, m.
+    pub radius_m: f64,
+    /// Its body's mass (the unsprung mass), kg, centred on the axle.
+    pub mass_kg: f64,
+    /// Its load in statics, N.
+    pub static_load_n: f64,
+    /// Its tyre's radial stiffness, N/m.
+    pub tyre_n_per_m: f64,
+}
+
+/// The sizing rule's targets (those of a passenger car).
+pub mod rule {
+    /// Front ride frequency, Hz.
+    pub const FRONT_RIDE_HZ: f64 = 1.3;
+    /// Rear ride frequency, Hz (15 % above the front).
+    pub const REAR_RIDE_HZ: f64 = 1.5;
+    /// Damping ratio of a corner's body mode.
+    pub const DAMPING_RATIO: f64 = 0.3;
+    /// Roll gradient, degrees per g.
+    pub const ROLL_GRADIENT_DEG_PER_G: f64 = 5.0;
+    /// Front axle's share of the roll stiffness.
+    pub const FRONT_ROLL_SHARE: f64 = 0.55;
+    /// Bump travel, m.
+    pub const TRAVEL_MAX_M: f64 = 0.08;
+    /// Rebound travel, m (negative).
+    pub const TRAVEL_MIN_M: f64 = -0.10;
+}
+
+/// A strut per wheel by the rule of `evsim vehicle --template` and of the shipped sprung
+/// presets (the constants of [`rule`]), one `[suspension.front]` and one `[suspension.rear]`
+/// (the wheels ahead of and behind the COG `cog_cs` of the whole vehicle of `total_mass_kg`),
+/// each wheel at the motion ratio 1:
+/// - the ride frequency for the axle's mean corner sprung mass m_s = Z_i / g − m_u,i, with the
+///   wheel rate in series with the tyre: k_ride = (2π f)² m_s, k = k_ride k_t / (k_t − k_ride);
+/// - the damping ratio of the corner's body mode, the damper seen through the tyre's share of
+///   the travel: c = 2 ζ √(k_ride m_s) / (k_t / (k + k_t))²;
+/// - the roll gradient by m_s h′ / (K_φ − m_s g h′) for the whole sprung mass (the vehicle less
+///   the wheels) with its COG h′ above the roll axis (the ground: vertical struts), K_φ shared
+///   [`rule::FRONT_ROLL_SHARE`] to the front; an axle's anti-roll bar gives what its springs
+///   (k Σ (y_i − ȳ)²) do not (none when they give more, or for an axle of one wheel).
+///
+/// `None` when an axle has no wheel, or a tyre too soft for its ride frequency.
+pub fn sized_for(
+    total_mass_kg: f64,
+    cog_cs: &Vector3<f64>,
+    wheels: &[SizingWheel],
+    gravity_mps2: f64,
+) -> Option<Vec<(String, SuspensionParams)>> {
+    let unsprung: f64 = wheels.iter().map(|w| w.mass_kg).sum();
+    let sprung_mass_kg = total_mass_kg - unsprung;
+    let moment: Vector3<f64> = wheels.iter().map(|w| w.centre_cs * w.mass_kg).sum();
+    let sprung_cog = (cog_cs * total_mass_kg - moment) / sprung_mass_kg;
+    let n = wheels.len().max(1) as f64;
+    let ride_height_m = wheels
+        .iter()
+        .map(|w| w.radius_m - w.centre_cs.z)
+        .sum::<f64>()
+        / n;
+    let arm_m = ride_height_m + sprung_cog.z;
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let gradient = rule::ROLL_GRADIENT_DEG_PER_G.to_radians() / gravity_mps2;
+    let total_roll = sprung_mass_kg * arm_m * (1.0 / gradient + gravity_mps2);
+    let mut out = Vec::new();
+    for (name, front, hz, share) in [
+        ("front", true, rule::FRONT_RIDE_HZ, rule::FRONT_ROLL_SHARE),
+        (
+            "rear",
+            false,
+            rule::REAR_RIDE_HZ,
+            1.0 - rule::FRONT_ROLL_SHARE,
+        ),
+    ] {
+        let axle: Vec<&SizingWheel> = wheels
+            .iter()
+            .filter(|w| (w.centre_cs.x > cog_cs.x) == front)
+            .collect();
+        let n = axle.len() as f64;
+        if axle.is_empty() || !(sprung_mass_kg.is_finite() && sprung_mass_kg > 0.0) {
+            return None;
+        }
+        let m_s = axle
+            .iter()
+            .map(|w| w.static_load_n / gravity_mps2 - w.mass_kg)
+            .sum::<f64>()
+            / n;
+        let k_t = axle.iter().map(|w| w.tyre_n_per_m).sum::<f64>() / n;
+        let k_ride = (two_pi * hz).powi(2) * m_s;
+        if !(k_ride < k_t && m_s > 0.0) {
+            return None;
+        }
+        let k = k_ride * k_t / (k_t - k_ride);
+        let c = 2.0 * rule::DAMPING_RATIO * (k_ride * m_s).sqrt() / (k_t / (k + k_t)).powi(2);
+        let y_mid = axle.iter().map(|w| w.centre_cs.y).sum::<f64>() / n;
+        let springs: f64 = axle
+            .iter()
+            .map(|w| k * (w.centre_cs.y - y_mid).powi(2))
+            .sum();
+        let bar = share * total_roll - springs;
+        let round = |x: f64| (x * 10.0).round() / 10.0;
+        out.push((
+            name.to_string(),
+            SuspensionParams {
+                joints: axle.iter().map(|w| w.joint.clone()).collect(),
+                kind: SuspensionKind::Strut,
+                axis_cs: up(),
+                spring_rate_n_per_m: round(k),
+                motion_ratio: 1.0,
+                preload_n: None,
+                damping_n_s_per_m: Some(round(c)),
+                damping_bump_n_s_per_m: None,
+                damping_rebound_n_s_per_m: None,
+                travel_min_m: rule::TRAVEL_MIN_M,
+                travel_max_m: rule::TRAVEL_MAX_M,
+                stop_rate_n_per_m: None,
+                anti_roll_bar_n_m_per_rad: (axle.len() == 2 && bar > 0.0).then(|| round(bar)),
+                anti_roll_bar_n_per_m: None,
+            },
+        ));
+    }
+    Some(out)
+}
+
 /// The suspension of one wheel, everything at the wheel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WheelSuspension {
@@ -403,7 +532,8 @@ mod tests {
 
     #[test]
     fn bad_values_are_refused_with_their_field() {
-        let cases: [(&str, fn(&mut SuspensionParams)); 6] = [
+        type Edit = fn(&mut SuspensionParams);
+        let cases: [(&str, Edit); 6] = [
             ("spring_rate_n_per_m", |p| p.spring_rate_n_per_m = 0.0),
             ("travel_min_m", |p| p.travel_min_m = 0.02),
             ("travel_max_m", |p| p.travel_max_m = -0.01),
