@@ -345,8 +345,8 @@ pub fn suspension_section(
             joints.join(", "),
             p.spring_rate_n_per_m,
             p.damping_n_s_per_m.unwrap_or(0.0),
-            p.travel_min_m,
-            p.travel_max_m
+            p.travel_min_m.unwrap_or(rule::TRAVEL_MIN_M),
+            p.travel_max_m.unwrap_or(rule::TRAVEL_MAX_M)
         );
         if let Some(bar) = p.anti_roll_bar_n_m_per_rad {
             let _ = write!(out, "\nanti_roll_bar_n_m_per_rad = {bar:.1}");

@@ -554,3 +554,31 @@ fn the_sprung_presets_are_sized_by_the_templates_rule() {
         assert!((sum.rear.ride_frequency_hz - 1.5).abs() < 1e-3);
     }
 }
+
+#[test]
+fn a_urdfs_prismatic_suspension_joints_are_its_struts() {
+    let model = load(
+        "tests/data/prismatic_ev.urdf",
+        "tests/data/prismatic_ev.toml",
+        &[],
+    );
+    // Every wheel hangs on its URDF joint; what moves with it is the upright, the knuckle of a
+    // front wheel (held rigid by the steering: part of its upright's body) and the wheel.
+    for (i, expected_kg) in [16.0, 16.0, 11.0, 11.0].into_iter().enumerate() {
+        let s = model.suspension[i]
+            .as_ref()
+            .unwrap_or_else(|| panic!("wheel {i}"));
+        assert!(
+            s.urdf_joint
+                .as_deref()
+                .is_some_and(|j| j.starts_with("susp_"))
+        );
+        assert!((model.unsprung_mass_kg(i) - expected_kg).abs() < 1e-12);
+    }
+    evsim_sim::world::check_stands(&model).unwrap_or_else(|e| panic!("{e}"));
+    // At rest it sits at its design height: the preloads hold the statics.
+    let x = free_response(&model, 2.0);
+    let last = &x[x.len() - 1];
+    assert!(last.iter().all(|dz| dz.abs() < 2e-3), "{last:?}");
+    steady_roll_against_the_formulas(&model, false);
+}

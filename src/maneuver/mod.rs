@@ -560,7 +560,7 @@ impl Ctx {
 
 /// Top-level scenario keys (a `--set` of any other key without a dot is a mistyped manoeuvre
 /// parameter).
-const SCENARIO_KEYS: [&str; 21] = [
+const SCENARIO_KEYS: [&str; 22] = [
     "name",
     "vehicle",
     "params",
@@ -582,6 +582,7 @@ const SCENARIO_KEYS: [&str; 21] = [
     "driver",
     "steering",
     "braking",
+    "road",
 ];
 
 /// A manoeuvre checked against its vehicle and parameters, ready to run.

@@ -107,7 +107,8 @@ pub struct PhysicsSettings {
     #[serde(default)]
     pub steering: Option<SteeringJoints>,
     /// rapier solver iterations (its internal substeps) per physics step, >= 1. Default: 1 with
-    /// impulse joints, 4 (rapier's own default) with the multibody. For the impulse joints of
+    /// impulse joints (4 for a URDF with suspension joints, see
+    /// [`PhysicsSettings::solver_iterations_for`]), 4 (rapier's own default) with the multibody. For the impulse joints of
     /// this jointed tree without contacts one is enough: in the eleven runs of `evsim reproduce
     /// all` the energy agrees with 4 iterations to 3·10⁻⁷ (1·10⁻⁴ for Methods 1 and 2, whose
     /// low-speed limit cycle amplifies any difference) and the joints separate by at most 13 µm
@@ -145,6 +146,22 @@ impl PhysicsSettings {
             JointFormulation::Impulse => 1,
             JointFormulation::Multibody => 4,
         })
+    }
+
+    /// The solver iterations in effect for `model`: as [`Self::solver_iterations`], but 4 by
+    /// default with impulse joints when the URDF's own suspension joints put a second joint
+    /// between the chassis and a wheel (with one iteration such a chain gives way: a steady
+    /// turn rolls 3 % more per lateral acceleration than with four).
+    pub fn solver_iterations_for(&self, model: &VehicleModel) -> usize {
+        let chains = model.links.iter().any(|l| {
+            l.joint
+                .as_ref()
+                .is_some_and(|j| j.kind == JointKind::Suspension)
+        });
+        match (self.solver_iterations, self.joints) {
+            (None, JointFormulation::Impulse) if chains => 4,
+            _ => self.solver_iterations(),
+        }
     }
 
     /// The steering joints in effect for a run that steers (`steers`) or not.
@@ -496,8 +513,11 @@ struct SolvedJoint {
 /// A sprung wheel's strut in the scene.
 #[derive(Debug, Clone, Copy)]
 struct Strut {
-    /// Its joint in [`VehicleWorld::joints`] (carrier → wheel).
+    /// Its joint in [`VehicleWorld::joints`]: carrier → wheel for a strut evsim adds, the
+    /// URDF's suspension joint otherwise.
     joint: usize,
+    /// Whether the travel is a free axis of the wheel's spin joint (a strut evsim adds).
+    in_spin_joint: bool,
 }
 
 /// What a wheel's suspension measured and applied in the last step (zero for a rigid wheel).
@@ -612,7 +632,8 @@ impl VehicleWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -model.gravity_mps2);
         world.integration_parameters.dt = dt_s / f64::from(settings.substeps.max(1));
-        world.integration_parameters.num_solver_iterations = settings.solver_iterations().max(1);
+        world.integration_parameters.num_solver_iterations =
+            settings.solver_iterations_for(model).max(1);
         // The vehicle's bodies have no colliders (the tyres find the road by ray casts), so
         // continuous collision detection has nothing to do; off, it stops costing a velocity
         // check per body and step (results bit-identical).
@@ -688,16 +709,28 @@ impl VehicleWorld {
             let axis = to_glam(&joint.axis.into_inner());
             // A sprung wheel's spin joint also lets it travel along its strut: the joint
             // frame's z axis is the strut's (less its component along the axle).
-            let sprung = model.wheels.iter().position(|w| w.link == i).and_then(|w| {
-                model
-                    .suspension
-                    .get(w)
-                    .and_then(Option::as_ref)
+            // A URDF suspension joint is the strut of the wheel below it: free along its axis.
+            let added = model.wheels.iter().position(|w| w.link == i).and_then(|w| {
+                model.suspension[w]
+                    .as_ref()
+                    .filter(|s| s.urdf_joint.is_none())
                     .map(|s| (w, s))
             });
-            let (align, free_axis) = match sprung {
-                Some((_, s)) => {
-                    let strut = to_glam(&(link.pose_cs.rotation.inverse() * s.axis_cs));
+            let urdf = (joint.kind == JointKind::Suspension)
+                .then(|| {
+                    model.suspension.iter().enumerate().find_map(|(w, s)| {
+                        s.as_ref()
+                            .filter(|s| s.urdf_joint.as_deref() == Some(joint.name.as_str()))
+                            .map(|s| (w, s))
+                    })
+                })
+                .flatten();
+            let strut_up = |s: &evsim_vehicle::WheelSuspension| {
+                to_glam(&(link.pose_cs.rotation.inverse() * s.axis_cs))
+            };
+            let (align, free_axis) = match (added, urdf) {
+                (Some((_, s)), _) => {
+                    let strut = strut_up(s);
                     let x = axis.normalize();
                     let z = (strut - x * x.dot(strut)).normalize();
                     (
@@ -705,16 +738,18 @@ impl VehicleWorld {
                         Some(z),
                     )
                 }
-                None => (align_x(axis), None),
+                (None, Some((_, s))) => (align_x(axis), Some(strut_up(s))),
+                (None, None) => (align_x(axis), None),
             };
+            let sprung = added.or(urdf);
             let origin_in_parent = pose_of(&(layout.link_in_body[parent] * joint.origin));
             let mut frame1 = origin_in_parent;
             frame1.rotation *= align;
             let frame2 = Pose::from_rotation(align);
-            let mask = if free_axis.is_some() {
-                JointAxesMask::LOCKED_REVOLUTE_AXES & !JointAxesMask::LIN_Z
-            } else {
-                JointAxesMask::LOCKED_REVOLUTE_AXES
+            let mask = match (added, urdf) {
+                (Some(_), _) => JointAxesMask::LOCKED_REVOLUTE_AXES & !JointAxesMask::LIN_Z,
+                (None, Some(_)) => JointAxesMask::LOCKED_PRISMATIC_AXES,
+                (None, None) => JointAxesMask::LOCKED_REVOLUTE_AXES,
             };
             let mut builder = GenericJointBuilder::new(mask)
                 .local_frame1(frame1)
@@ -745,6 +780,7 @@ impl VehicleWorld {
             if let Some((w, _)) = sprung {
                 struts[w] = Some(Strut {
                     joint: joints.len() - 1,
+                    in_spin_joint: added.is_some(),
                 });
             }
             let (b1, b2) = (bodies[parent_body], bodies[child_body]);
@@ -905,7 +941,8 @@ impl VehicleWorld {
                     (0..model.wheels.len()).find(|&i| self.link_body[model.wheels[i].link] == body)
                 {
                     // A sprung wheel's joint has its travel before its spin.
-                    let spin = assembly_id + usize::from(self.struts[i].is_some());
+                    let spin =
+                        assembly_id + usize::from(self.struts[i].is_some_and(|s| s.in_spin_joint));
                     gv[spin] = speed_mps / model.wheels[i].radius_m;
                 }
             }

@@ -27,9 +27,12 @@ pub enum JointKind {
         /// Upper limit, rad.
         upper_rad: f64,
     },
-    /// A rigid connection: a URDF `fixed` joint, or a movable one that is no wheel's spin or
-    /// steering joint, locked at its zero.
+    /// A rigid connection: a URDF `fixed` joint, or a movable one that is no wheel's spin,
+    /// steering or suspension joint, locked at its zero.
     Fixed,
+    /// A URDF `prismatic` joint a `[suspension.NAME]` names: a wheel's strut, free along its
+    /// axis (its spring, damper and stops are the wheel's [`WheelSuspension`]).
+    Suspension,
 }
 
 /// The joint that connects a link to its parent.
@@ -378,10 +381,19 @@ impl VehicleModel {
                         upper_rad,
                     };
                 }
-                let used = params
-                    .wheels
-                    .iter()
-                    .any(|w| w.joint == j.name || w.steer_joint.as_deref() == Some(&j.name));
+                let suspension = j.urdf_type == UrdfJointType::Prismatic
+                    && params
+                        .suspension
+                        .values()
+                        .any(|s| s.joints.contains(&j.name));
+                if suspension {
+                    j.kind = JointKind::Suspension;
+                }
+                let used = suspension
+                    || params
+                        .wheels
+                        .iter()
+                        .any(|w| w.joint == j.name || w.steer_joint.as_deref() == Some(&j.name));
                 if j.urdf_type != UrdfJointType::Fixed && !used {
                     j.kind = JointKind::Fixed;
                     locked_joints.push((j.name.clone(), j.urdf_type));
@@ -440,25 +452,45 @@ impl VehicleModel {
             .in_file(urdf_path));
         }
         model
-            .compile_suspension(params)
+            .compile_suspension(params, robot)
             .map_err(|e| e.in_file(params_path))?;
         Ok(model)
     }
 
     /// Each wheel's strut from `[suspension.NAME]` (preload from the statics unless given) and
     /// each group's anti-roll bar.
-    fn compile_suspension(&mut self, params: &VehicleParams) -> Result<(), FieldError> {
+    fn compile_suspension(
+        &mut self,
+        params: &VehicleParams,
+        robot: &Urdf,
+    ) -> Result<(), FieldError> {
         let statics = self.static_wheel_loads_n();
         self.suspension = vec![None; self.wheels.len()];
         for (name, sp) in &params.suspension {
-            let members: Vec<usize> = sp
-                .joints
-                .iter()
-                .filter_map(|j| self.wheels.iter().position(|w| &w.joint == j))
-                .collect();
-            for &i in &members {
-                let sprung_load_n = statics[i] - self.unsprung_mass_kg(i) * self.gravity_mps2;
-                self.suspension[i] = Some(sp.wheel(name, sprung_load_n));
+            let mut members = Vec::new();
+            for joint in &sp.joints {
+                let at = format!("suspension.{name}");
+                let (i, urdf) = self.strut_of(joint, robot).map_err(|reason| {
+                    FieldError::new(format!("{at}.joints"), format!("\"{joint}\""), reason)
+                })?;
+                if self.suspension[i].is_some() {
+                    return Err(FieldError::new(
+                        format!("{at}.joints"),
+                        format!("\"{joint}\""),
+                        format!("wheel {} has a strut already", i + 1),
+                    ));
+                }
+                let limits = sp.travel_limits_m(&at, urdf.as_ref().and_then(|u| u.2))?;
+                let sprung_load_n = statics[i]
+                    - self.unsprung_props(i, urdf.as_ref().map(|u| u.0)).mass_kg
+                        * self.gravity_mps2;
+                self.suspension[i] = Some(sp.wheel(
+                    name,
+                    sprung_load_n,
+                    limits,
+                    urdf.map(|(_, axis, _)| (joint.clone(), axis)),
+                ));
+                members.push(i);
             }
             let bar = match (sp.anti_roll_bar_n_m_per_rad, sp.anti_roll_bar_n_per_m) {
                 (Some(k), _) => Some(("anti_roll_bar_n_m_per_rad", k, true)),
@@ -513,6 +545,103 @@ impl VehicleModel {
             .collect()
     }
 
+    /// The wheel a `[suspension]` joint name holds, and for a URDF prismatic joint the link it
+    /// moves, its axis in the chassis frame pointing up and its `<limit>` as travel (rebound,
+    /// bump); an error says why the name holds no wheel.
+    #[allow(clippy::type_complexity)]
+    fn strut_of(
+        &self,
+        joint: &str,
+        robot: &Urdf,
+    ) -> Result<(usize, Option<(usize, Vector3<f64>, Option<(f64, f64)>)>), String> {
+        if let Some(i) = self.wheels.iter().position(|w| w.joint == joint) {
+            return Ok((i, None));
+        }
+        let spin: Vec<&str> = self.wheels.iter().map(|w| w.joint.as_str()).collect();
+        let Some(link) = self
+            .links
+            .iter()
+            .position(|l| l.joint.as_ref().is_some_and(|j| j.name == joint))
+        else {
+            return Err(format!(
+                "no such joint: name a wheel's spin joint ({}) or a URDF prismatic joint above one",
+                spin.join(", ")
+            ));
+        };
+        let Some(j) = self.links[link]
+            .joint
+            .as_ref()
+            .filter(|j| j.kind == JointKind::Suspension)
+        else {
+            return Err(
+                "not a prismatic joint: a suspension joint of the URDF slides (revolute swing arms are not supported yet)"
+                    .into(),
+            );
+        };
+        let below: Vec<usize> = (0..self.wheels.len())
+            .filter(|&i| self.ancestors(self.wheels[i].link).contains(&link))
+            .collect();
+        let [i] = below[..] else {
+            return Err(format!(
+                "holds {} wheels: a suspension joint carries exactly one",
+                below.len()
+            ));
+        };
+        let axis = self.links[link].pose_cs.rotation * j.axis.into_inner();
+        if axis.z.abs() < STEER_AXIS_MIN_UP {
+            return Err(format!(
+                "its axis {:?} (chassis frame) is more than 60° from the vertical",
+                axis.as_slice()
+            ));
+        }
+        let sign = axis.z.signum();
+        let limit = robot
+            .joints
+            .iter()
+            .find(|u| u.name == joint)
+            .and_then(|u| u.limit)
+            .map(|(lo, hi)| if sign > 0.0 { (lo, hi) } else { (-hi, -lo) });
+        Ok((i, Some((link, axis * sign, limit))))
+    }
+
+    /// The links from `link` up to the chassis, `link` first.
+    fn ancestors(&self, link: usize) -> Vec<usize> {
+        let mut out = vec![link];
+        while let Some(p) = self.links[out[out.len() - 1]].parent {
+            out.push(p);
+        }
+        out
+    }
+
+    /// Mass properties, in the chassis frame, of what moves with wheel `i` on its suspension:
+    /// the subtree under `strut_link` (a URDF suspension joint's child), or the wheel's body.
+    fn unsprung_props(&self, i: usize, strut_link: Option<usize>) -> MassProps {
+        let top = strut_link.unwrap_or(self.wheels[i].link);
+        let parts: Vec<MassProps> = (0..self.links.len())
+            .filter(|&l| {
+                if strut_link.is_some() {
+                    self.ancestors(l).contains(&top)
+                } else {
+                    fixed_subtree(&self.links, top).iter().any(|(k, _)| *k == l)
+                }
+            })
+            .map(|l| {
+                self.links[l]
+                    .mass_props()
+                    .transformed(&self.links[l].pose_cs)
+            })
+            .collect();
+        MassProps::combined(&parts)
+    }
+
+    /// The link a wheel's URDF suspension joint moves, if its strut is one.
+    fn strut_link(&self, i: usize) -> Option<usize> {
+        let name = self.suspension.get(i)?.as_ref()?.urdf_joint.as_ref()?;
+        self.links
+            .iter()
+            .position(|l| l.joint.as_ref().is_some_and(|j| &j.name == name))
+    }
+
     /// Whether any wheel is sprung.
     pub fn is_sprung(&self) -> bool {
         self.suspension.iter().any(Option::is_some)
@@ -521,7 +650,7 @@ impl VehicleModel {
     /// Mass of wheel `i`'s body (its link and the links fixed to it), kg: the unsprung mass of
     /// a sprung wheel. A knuckle held rigid by the steering stays with the chassis.
     pub fn unsprung_mass_kg(&self, i: usize) -> f64 {
-        fixed_subtree_props(&self.links, self.wheels[i].link).mass_kg
+        self.unsprung_props(i, self.strut_link(i)).mass_kg
     }
 
     /// Suspension figures of the vehicle when every wheel is sprung (see
@@ -536,13 +665,10 @@ impl VehicleModel {
         let total = self.total_mass_kg();
         let mut unsprung_moment = Vector3::zeros();
         let mut unsprung = 0.0;
-        for (i, w) in self.wheels.iter().enumerate() {
-            let props = fixed_subtree_props(&self.links, w.link);
+        for i in 0..self.wheels.len() {
+            let props = self.unsprung_props(i, self.strut_link(i));
             unsprung += props.mass_kg;
-            unsprung_moment += (self.links[w.link].pose_cs * nalgebra::Point3::from(props.com_m))
-                .coords
-                * props.mass_kg;
-            debug_assert!(self.suspension[i].is_some());
+            unsprung_moment += props.com_m * props.mass_kg;
         }
         let sprung_mass_kg = total - unsprung;
         let sprung_cog_cs = (self.cog_cs() * total - unsprung_moment) / sprung_mass_kg;

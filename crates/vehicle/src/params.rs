@@ -491,24 +491,13 @@ impl VehicleParams {
 }
 
 impl VehicleParams {
-    /// Each `[suspension.NAME]`'s values, and that its joints are wheels' spin joints, each in
-    /// one group.
+    /// Each `[suspension.NAME]`'s values, and that no joint is in two groups.
     fn validate_suspension(&self) -> Result<(), FieldError> {
         let mut seen: Vec<&str> = Vec::new();
         for (name, s) in &self.suspension {
             s.validate(name)?;
             for joint in &s.joints {
-                if !self.wheels.iter().any(|w| &w.joint == joint) {
-                    let spin: Vec<&str> = self.wheels.iter().map(|w| w.joint.as_str()).collect();
-                    return Err(FieldError::new(
-                        format!("suspension.{name}.joints"),
-                        format!("\"{joint}\""),
-                        format!(
-                            "not a wheel's spin joint (a strut is added at each wheel named by its spin joint; the wheels': {})",
-                            spin.join(", ")
-                        ),
-                    ));
-                }
+                // Whether it names a wheel or a URDF joint is checked against the URDF.
                 if seen.contains(&joint.as_str()) {
                     return Err(FieldError::new(
                         format!("suspension.{name}.joints"),

@@ -31,8 +31,10 @@ pub enum SuspensionKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SuspensionParams {
-    /// The wheels it holds, by the name of their URDF spin joint (`wheels[i].joint`); each
-    /// wheel gets a strut between its carrier (the chassis, or its knuckle) and the wheel.
+    /// The wheels it holds, each by the name of its URDF spin joint (`wheels[i].joint`: evsim
+    /// adds a strut between the wheel's carrier, the chassis or its knuckle, and the wheel) or of
+    /// a URDF `prismatic` joint above it (that joint is the strut: its axis, and its `<limit>` as
+    /// the travel limits unless given here).
     pub joints: Vec<String>,
     /// `"strut"` (the only kind so far).
     #[serde(default)]
@@ -61,10 +63,13 @@ pub struct SuspensionParams {
     /// Damper rate in extension, N s/m.
     #[serde(default)]
     pub damping_rebound_n_s_per_m: Option<f64>,
-    /// Rebound limit, m of wheel travel (< 0: below the design position).
-    pub travel_min_m: f64,
-    /// Bump limit, m of wheel travel (> 0).
-    pub travel_max_m: f64,
+    /// Rebound limit, m of wheel travel (< 0: below the design position). Required for a
+    /// strut evsim adds; for a URDF suspension joint, default its `<limit>`.
+    #[serde(default)]
+    pub travel_min_m: Option<f64>,
+    /// Bump limit, m of wheel travel (> 0); as `travel_min_m`.
+    #[serde(default)]
+    pub travel_max_m: Option<f64>,
     /// Rate of the bump and rebound stops at the wheel where they start, N/m (default 10 times
     /// the wheel rate). Progressive: F = k δ (1 + δ / 10 mm) for δ past the limit.
     #[serde(default)]
@@ -142,19 +147,11 @@ impl SuspensionParams {
                 ));
             }
         }
-        if !(self.travel_min_m.is_finite() && self.travel_min_m < 0.0) {
-            return Err(FieldError::new(
-                at("travel_min_m"),
-                self.travel_min_m,
-                "the rebound limit must be below the design position (< 0 m)",
-            ));
+        if let Some(v) = self.travel_min_m {
+            check_travel_min(&at("travel_min_m"), v)?;
         }
-        if !(self.travel_max_m.is_finite() && self.travel_max_m > 0.0) {
-            return Err(FieldError::new(
-                at("travel_max_m"),
-                self.travel_max_m,
-                "the bump limit must be above the design position (> 0 m)",
-            ));
+        if let Some(v) = self.travel_max_m {
+            check_travel_max(&at("travel_max_m"), v)?;
         }
         if let Some(k) = self.stop_rate_n_per_m {
             check_positive(&at("stop_rate_n_per_m"), k)?;
@@ -171,14 +168,45 @@ impl SuspensionParams {
         }
     }
 
+    /// The travel limits of a wheel of this group, (rebound, bump), m: as given, else `urdf`
+    /// (a URDF joint's `<limit>` turned to travel), each checked; `field_prefix` names the
+    /// group in an error.
+    pub fn travel_limits_m(
+        &self,
+        field_prefix: &str,
+        urdf: Option<(f64, f64)>,
+    ) -> Result<(f64, f64), FieldError> {
+        let pick = |given: Option<f64>, from_urdf: Option<f64>, name: &str| {
+            given.or(from_urdf).ok_or_else(|| {
+                FieldError::new(
+                    format!("{field_prefix}.{name}"),
+                    "none",
+                    "give the wheel's travel limit (a strut evsim adds has no URDF <limit> to take it from)",
+                )
+            })
+        };
+        let lower = pick(self.travel_min_m, urdf.map(|u| u.0), "travel_min_m")?;
+        let upper = pick(self.travel_max_m, urdf.map(|u| u.1), "travel_max_m")?;
+        check_travel_min(&format!("{field_prefix}.travel_min_m"), lower)?;
+        check_travel_max(&format!("{field_prefix}.travel_max_m"), upper)?;
+        Ok((lower, upper))
+    }
+
     /// Wheel rate, N/m: the spring rate times the motion ratio squared.
     pub fn wheel_rate_n_per_m(&self) -> f64 {
         self.spring_rate_n_per_m * self.motion_ratio.powi(2)
     }
 
-    /// The strut of one wheel, with its preload (N at the wheel) and whether that came from
-    /// the statics.
-    pub fn wheel(&self, group: &str, statics_preload_n: f64) -> WheelSuspension {
+    /// The strut of one wheel: `statics_preload_n` its preload unless one is given, `limits`
+    /// its travel limits, `urdf_joint` the URDF joint that is its strut (with its axis in the
+    /// chassis frame, up) or None for one evsim adds along `axis_cs`.
+    pub fn wheel(
+        &self,
+        group: &str,
+        statics_preload_n: f64,
+        (travel_min_m, travel_max_m): (f64, f64),
+        urdf_joint: Option<(String, Vector3<f64>)>,
+    ) -> WheelSuspension {
         let mr2 = self.motion_ratio.powi(2);
         let (bump, rebound) = match self.damping_n_s_per_m {
             Some(c) => (c, c),
@@ -188,10 +216,14 @@ impl SuspensionParams {
             ),
         };
         let wheel_rate = self.wheel_rate_n_per_m();
-        let a = Vector3::from(self.axis_cs);
+        let (a, urdf_joint) = match urdf_joint {
+            Some((name, axis)) => (axis, Some(name)),
+            None => (Vector3::from(self.axis_cs), None),
+        };
         WheelSuspension {
             group: group.to_string(),
             kind: self.kind,
+            urdf_joint,
             axis_cs: a / a.norm(),
             wheel_rate_n_per_m: wheel_rate,
             motion_ratio: self.motion_ratio,
@@ -199,8 +231,8 @@ impl SuspensionParams {
             preload_given: self.preload_n.is_some(),
             bump_damping_n_s_per_m: bump * mr2,
             rebound_damping_n_s_per_m: rebound * mr2,
-            travel_min_m: self.travel_min_m,
-            travel_max_m: self.travel_max_m,
+            travel_min_m,
+            travel_max_m,
             stop_rate_n_per_m: self
                 .stop_rate_n_per_m
                 .unwrap_or(STOP_RATE_PER_WHEEL_RATE * wheel_rate),
@@ -326,8 +358,8 @@ pub fn sized_for(
                 damping_n_s_per_m: Some(round(c)),
                 damping_bump_n_s_per_m: None,
                 damping_rebound_n_s_per_m: None,
-                travel_min_m: rule::TRAVEL_MIN_M,
-                travel_max_m: rule::TRAVEL_MAX_M,
+                travel_min_m: Some(rule::TRAVEL_MIN_M),
+                travel_max_m: Some(rule::TRAVEL_MAX_M),
                 stop_rate_n_per_m: None,
                 anti_roll_bar_n_m_per_rad: (axle.len() == 2 && bar > 0.0).then(|| round(bar)),
                 anti_roll_bar_n_per_m: None,
@@ -337,6 +369,28 @@ pub fn sized_for(
     Some(out)
 }
 
+fn check_travel_min(field: &str, v: f64) -> Result<(), FieldError> {
+    if v.is_finite() && v < 0.0 {
+        return Ok(());
+    }
+    Err(FieldError::new(
+        field,
+        v,
+        "the rebound limit must be below the design position (< 0 m)",
+    ))
+}
+
+fn check_travel_max(field: &str, v: f64) -> Result<(), FieldError> {
+    if v.is_finite() && v > 0.0 {
+        return Ok(());
+    }
+    Err(FieldError::new(
+        field,
+        v,
+        "the bump limit must be above the design position (> 0 m)",
+    ))
+}
+
 /// The suspension of one wheel, everything at the wheel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WheelSuspension {
@@ -344,6 +398,9 @@ pub struct WheelSuspension {
     pub group: String,
     /// Its kind.
     pub kind: SuspensionKind,
+    /// The URDF prismatic joint that is its strut (None: evsim adds one at the wheel's spin
+    /// joint).
+    pub urdf_joint: Option<String>,
     /// Strut axis in the chassis frame (unit, up).
     pub axis_cs: Vector3<f64>,
     /// Wheel rate k MR², N/m.
@@ -489,8 +546,8 @@ mod tests {
             damping_n_s_per_m: None,
             damping_bump_n_s_per_m: Some(2_000.0),
             damping_rebound_n_s_per_m: Some(6_000.0),
-            travel_min_m: -0.08,
-            travel_max_m: 0.06,
+            travel_min_m: Some(-0.08),
+            travel_max_m: Some(0.06),
             stop_rate_n_per_m: None,
             anti_roll_bar_n_m_per_rad: None,
             anti_roll_bar_n_per_m: None,
@@ -499,7 +556,7 @@ mod tests {
 
     #[test]
     fn rates_are_referred_to_the_wheel_by_the_motion_ratio_squared() {
-        let s = params().wheel("front", 3_000.0);
+        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), None);
         assert_eq!(s.wheel_rate_n_per_m, 10_000.0);
         assert_eq!(s.bump_damping_n_s_per_m, 500.0);
         assert_eq!(s.rebound_damping_n_s_per_m, 1_500.0);
@@ -514,7 +571,7 @@ mod tests {
 
     #[test]
     fn stops_are_progressive_and_their_energy_is_the_integral_of_their_force() {
-        let s = params().wheel("front", 3_000.0);
+        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), None);
         // 5 mm into the bump stop: k δ (1 + δ/10 mm) = 1e5 · 0.005 · 1.5.
         assert!((s.force(0.065, 0.0).stop_n - 750.0).abs() < 1e-9);
         assert!((s.force(-0.085, 0.0).stop_n + 750.0).abs() < 1e-9);
@@ -535,8 +592,8 @@ mod tests {
         type Edit = fn(&mut SuspensionParams);
         let cases: [(&str, Edit); 6] = [
             ("spring_rate_n_per_m", |p| p.spring_rate_n_per_m = 0.0),
-            ("travel_min_m", |p| p.travel_min_m = 0.02),
-            ("travel_max_m", |p| p.travel_max_m = -0.01),
+            ("travel_min_m", |p| p.travel_min_m = Some(0.02)),
+            ("travel_max_m", |p| p.travel_max_m = Some(-0.01)),
             ("damping_n_s_per_m", |p| p.damping_n_s_per_m = Some(1.0)),
             ("axis_cs", |p| p.axis_cs = [0.0, 0.0, -1.0]),
             ("anti_roll_bar_n_per_m", |p| {
