@@ -908,12 +908,14 @@ fn vehicle(
                 "suspension": model.suspension[w.number - 1].as_ref().map(|s| serde_json::json!({
                     "group": s.group,
                     "kind": s.kind,
+                    "urdf_joint": s.urdf_joint,
                     "axis_cs": [s.axis_cs.x, s.axis_cs.y, s.axis_cs.z],
                     "stiffness_n_per_m": s.wheel_rate_n_per_m,
                     // One rate for both directions; null when bump and rebound differ.
                     "damping_n_s_per_m": (s.bump_damping_n_s_per_m == s.rebound_damping_n_s_per_m).then_some(s.bump_damping_n_s_per_m),
                     "damping_bump_n_s_per_m": s.bump_damping_n_s_per_m,
                     "damping_rebound_n_s_per_m": s.rebound_damping_n_s_per_m,
+                    "damper_table_at_wheel": s.damper_table,
                     "travel_min_m": s.travel_min_m,
                     "travel_max_m": s.travel_max_m,
                     "motion_ratio": s.motion_ratio,
@@ -1048,9 +1050,12 @@ fn vehicle(
     for (w, s) in model.wheels.iter().zip(&model.suspension) {
         let Some(s) = s else { continue };
         println!(
-            "  suspension {}      [suspension.{}] strut, wheel rate {:.1} N/m, damping {:.1}/{:.1} N s/m (bump/rebound), travel [{}, {}] m, preload {:.1} N{}, unsprung {:.2} kg",
+            "  suspension {}      [suspension.{}] strut{}, wheel rate {:.1} N/m, damping {:.1}/{:.1} N s/m (bump/rebound), travel [{}, {}] m, preload {:.1} N{}, unsprung {:.2} kg",
             w.number,
             s.group,
+            s.urdf_joint
+                .as_ref()
+                .map_or(String::new(), |j| format!(" (the URDF's joint {j})")),
             s.wheel_rate_n_per_m,
             s.bump_damping_n_s_per_m,
             s.rebound_damping_n_s_per_m,

@@ -233,6 +233,8 @@ pub fn discover(
                 .any(|(_, w)| w.caster_swivel.as_deref() == Some(&j.name))
             {
                 "caster swivel".to_string()
+            } else if j.urdf_type == UrdfJointType::Prismatic {
+                "a prismatic joint: name it in a [suspension.NAME] group's joints to make it the strut of the wheel below it".to_string()
             } else {
                 format!("a {} joint that is no wheel's", j.urdf_type.name())
             };

@@ -63,6 +63,11 @@ pub struct SuspensionParams {
     /// Damper rate in extension, N s/m.
     #[serde(default)]
     pub damping_rebound_n_s_per_m: Option<f64>,
+    /// Or the damper's force–velocity curve at the damper, `[[velocity_mps, force_n], ...]`
+    /// (+ compression): velocities strictly increasing, forces never falling, through 0 at 0,
+    /// linear between the points and beyond the last two at either end.
+    #[serde(default)]
+    pub damper_table: Option<Vec<[f64; 2]>>,
     /// Rebound limit, m of wheel travel (< 0: below the design position). Required for a
     /// strut evsim adds; for a URDF suspension joint, default its `<limit>`.
     #[serde(default)]
@@ -128,22 +133,32 @@ impl SuspensionParams {
             self.damping_n_s_per_m,
             self.damping_bump_n_s_per_m,
             self.damping_rebound_n_s_per_m,
+            &self.damper_table,
         ) {
-            (Some(c), None, None) => check_non_negative(&at("damping_n_s_per_m"), c)?,
-            (None, Some(b), Some(r)) => {
+            (Some(c), None, None, None) => check_non_negative(&at("damping_n_s_per_m"), c)?,
+            (None, Some(b), Some(r), None) => {
                 check_non_negative(&at("damping_bump_n_s_per_m"), b)?;
                 check_non_negative(&at("damping_rebound_n_s_per_m"), r)?;
             }
+            (None, None, None, Some(table)) => check_damper_table(&at("damper_table"), table)?,
             _ => {
                 return Err(FieldError::new(
                     at("damping_n_s_per_m"),
-                    format!(
-                        "{:?} / bump {:?} / rebound {:?}",
-                        self.damping_n_s_per_m,
-                        self.damping_bump_n_s_per_m,
-                        self.damping_rebound_n_s_per_m
-                    ),
-                    "give damping_n_s_per_m, or both damping_bump_n_s_per_m and damping_rebound_n_s_per_m",
+                    {
+                        let show = |v: Option<f64>| v.map_or("none".to_string(), |v| v.to_string());
+                        format!(
+                            "{} (bump {}, rebound {}, table {})",
+                            show(self.damping_n_s_per_m),
+                            show(self.damping_bump_n_s_per_m),
+                            show(self.damping_rebound_n_s_per_m),
+                            if self.damper_table.is_some() {
+                                "given"
+                            } else {
+                                "none"
+                            }
+                        )
+                    },
+                    "give damping_n_s_per_m, or both damping_bump_n_s_per_m and damping_rebound_n_s_per_m, or a damper_table",
                 ));
             }
         }
@@ -208,13 +223,24 @@ impl SuspensionParams {
         urdf_joint: Option<(String, Vector3<f64>)>,
     ) -> WheelSuspension {
         let mr2 = self.motion_ratio.powi(2);
-        let (bump, rebound) = match self.damping_n_s_per_m {
-            Some(c) => (c, c),
-            None => (
+        // A table's rates are its slopes either side of 0 (for the figures of `evsim vehicle`);
+        // its force is the table's.
+        let table_slopes = self.damper_table.as_ref().map(|t| {
+            let slope = |v: f64| {
+                let (a, b) = segment_around(t, v);
+                (b[1] - a[1]) / (b[0] - a[0])
+            };
+            (slope(1e-12), slope(-1e-12))
+        });
+        let (bump, rebound) = match (self.damping_n_s_per_m, table_slopes) {
+            (Some(c), _) => (c, c),
+            (None, Some(slopes)) => slopes,
+            (None, None) => (
                 self.damping_bump_n_s_per_m.unwrap_or(0.0),
                 self.damping_rebound_n_s_per_m.unwrap_or(0.0),
             ),
         };
+        let mr = self.motion_ratio;
         let wheel_rate = self.wheel_rate_n_per_m();
         let (a, urdf_joint) = match urdf_joint {
             Some((name, axis)) => (axis, Some(name)),
@@ -231,6 +257,11 @@ impl SuspensionParams {
             preload_given: self.preload_n.is_some(),
             bump_damping_n_s_per_m: bump * mr2,
             rebound_damping_n_s_per_m: rebound * mr2,
+            // At the wheel: the damper moves MR times the wheel, its force acts MR times on it.
+            damper_table: self
+                .damper_table
+                .as_ref()
+                .map(|t| t.iter().map(|[v, f]| [v / mr, f * mr]).collect()),
             travel_min_m,
             travel_max_m,
             stop_rate_n_per_m: self
@@ -358,6 +389,7 @@ pub fn sized_for(
                 damping_n_s_per_m: Some(round(c)),
                 damping_bump_n_s_per_m: None,
                 damping_rebound_n_s_per_m: None,
+                damper_table: None,
                 travel_min_m: Some(rule::TRAVEL_MIN_M),
                 travel_max_m: Some(rule::TRAVEL_MAX_M),
                 stop_rate_n_per_m: None,
@@ -367,6 +399,66 @@ pub fn sized_for(
         ));
     }
     Some(out)
+}
+
+/// The two points of a table (≥ 2 points, first column increasing) whose segment holds `x`,
+/// or the first or last two beyond its ends.
+fn segment_around(table: &[[f64; 2]], x: f64) -> ([f64; 2], [f64; 2]) {
+    let k = table
+        .partition_point(|p| p[0] <= x)
+        .clamp(1, table.len() - 1);
+    (table[k - 1], table[k])
+}
+
+/// A damper table: at least two points, velocities strictly increasing, forces never falling,
+/// finite, and through (0, 0).
+fn check_damper_table(field: &str, table: &[[f64; 2]]) -> Result<(), FieldError> {
+    let bad = |row: usize, why: &str| {
+        FieldError::new(
+            format!("{field}[{row}]"),
+            format!(
+                "{:?}",
+                table
+                    .get(row.saturating_sub(1))
+                    .copied()
+                    .unwrap_or_default()
+            ),
+            why,
+        )
+    };
+    if table.len() < 2 {
+        return Err(FieldError::new(
+            field,
+            format!("{table:?}"),
+            "needs at least two points",
+        ));
+    }
+    for (i, p) in table.iter().enumerate() {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(bad(i + 1, "must be finite"));
+        }
+        if i > 0 {
+            if p[0] <= table[i - 1][0] {
+                return Err(bad(i + 1, "the velocities must increase strictly"));
+            }
+            if p[1] < table[i - 1][1] {
+                return Err(bad(
+                    i + 1,
+                    "the forces must not fall as the velocity rises (a damper that pushes back less when moved faster is not monotone)",
+                ));
+            }
+        }
+    }
+    let (a, b) = segment_around(table, 0.0);
+    let at_zero = a[1] + (b[1] - a[1]) * (0.0 - a[0]) / (b[0] - a[0]);
+    if !(table[0][0] <= 0.0 && table[table.len() - 1][0] >= 0.0 && at_zero.abs() < 1e-9) {
+        return Err(FieldError::new(
+            field,
+            format!("{table:?}"),
+            format!("must pass through 0 N at 0 m/s (it gives {at_zero} N)"),
+        ));
+    }
+    Ok(())
 }
 
 fn check_travel_min(field: &str, v: f64) -> Result<(), FieldError> {
@@ -415,6 +507,9 @@ pub struct WheelSuspension {
     pub bump_damping_n_s_per_m: f64,
     /// Damping in extension at the wheel, N s/m.
     pub rebound_damping_n_s_per_m: f64,
+    /// The damper's force–velocity curve at the wheel, if given (it then sets the force; the
+    /// two rates are its slopes at 0).
+    pub damper_table: Option<Vec<[f64; 2]>>,
     /// Rebound limit, m (< 0).
     pub travel_min_m: f64,
     /// Bump limit, m (> 0).
@@ -450,9 +545,16 @@ impl WheelSuspension {
             self.rebound_damping_n_s_per_m
         };
         let (over, sign) = self.overshoot_m(travel_m);
+        let damper_n = match &self.damper_table {
+            Some(t) => {
+                let (a, b) = segment_around(t, rate_mps);
+                a[1] + (b[1] - a[1]) * (rate_mps - a[0]) / (b[0] - a[0])
+            }
+            None => damping * rate_mps,
+        };
         SuspensionForce {
             spring_n: self.preload_n + self.wheel_rate_n_per_m * travel_m,
-            damper_n: damping * rate_mps,
+            damper_n,
             stop_n: sign * self.stop_rate_n_per_m * over * (1.0 + over / STOP_PROGRESSION_M),
         }
     }
@@ -546,6 +648,7 @@ mod tests {
             damping_n_s_per_m: None,
             damping_bump_n_s_per_m: Some(2_000.0),
             damping_rebound_n_s_per_m: Some(6_000.0),
+            damper_table: None,
             travel_min_m: Some(-0.08),
             travel_max_m: Some(0.06),
             stop_rate_n_per_m: None,
@@ -610,6 +713,43 @@ mod tests {
             }
         }
         assert!(params().validate("front").is_ok());
+    }
+
+    #[test]
+    fn a_damper_table_sets_the_force_referred_to_the_wheel() {
+        let mut p = params();
+        p.damping_bump_n_s_per_m = None;
+        p.damping_rebound_n_s_per_m = None;
+        // Digressive: 4000 N s/m up to 0.1 m/s, 1000 beyond; rebound 8000 N s/m.
+        p.damper_table = Some(vec![
+            [-0.2, -1600.0],
+            [0.0, 0.0],
+            [0.1, 400.0],
+            [0.3, 600.0],
+        ]);
+        assert!(p.validate("front").is_ok());
+        let s = p.wheel("front", 3_000.0, (-0.08, 0.06), None);
+        // Motion ratio 0.5: a wheel rate of 0.1 m/s is 0.05 m/s at the damper, 200 N there,
+        // 100 N at the wheel; 0.4 m/s is 0.2 m/s: 500 N, 250 at the wheel; beyond the table
+        // (0.8 m/s: 0.4 at the damper) the last slope, 700 N, 350 at the wheel.
+        for (rate, wheel_n) in [(0.1, 100.0), (0.4, 250.0), (0.8, 350.0), (-0.2, -400.0)] {
+            let f = s.force(0.0, rate).damper_n;
+            assert!((f - wheel_n).abs() < 1e-9, "{rate}: {f}");
+        }
+        assert!((s.bump_damping_n_s_per_m - 1000.0).abs() < 1e-9);
+        assert!((s.rebound_damping_n_s_per_m - 2000.0).abs() < 1e-9);
+        for (table, says) in [
+            (vec![[0.0, 0.0], [0.1, 400.0], [0.2, 300.0]], "not monotone"),
+            (vec![[0.0, 0.0], [0.0, 400.0]], "increase strictly"),
+            (vec![[0.1, 10.0], [0.2, 400.0]], "through 0 N"),
+            (vec![[0.0, 0.0]], "two points"),
+        ] {
+            p.damper_table = Some(table);
+            match p.validate("front") {
+                Err(e) => assert!(e.to_string().contains(says), "{e}"),
+                Ok(()) => panic!("accepted"),
+            }
+        }
     }
 
     #[test]
