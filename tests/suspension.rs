@@ -455,7 +455,7 @@ fn rough_road_body_acceleration_is_the_quarter_cars_response_and_doubles_per_cla
     let m_u = model.unsprung_mass_kg(0);
     let m_s = model.static_wheel_loads_n()[0] / model.gravity_mps2 - m_u;
     // The quarter car driven by the road under wheel 1 as the tyre sees it: the profile
-    // averaged over the contact patch (21 samples r/40 apart), then the gain above, applied
+    // averaged over the contact patch (its samples, r/32 apart), then the gain above, applied
     // to the record's Fourier transform (zero-padded; the response to the road before the
     // record is left out, a second of 50).
     let m = height.len().next_power_of_two() * 2;
@@ -468,10 +468,14 @@ fn rough_road_body_acceleration_is_the_quarter_cars_response_and_doubles_per_cla
     for k in 1..m {
         let f = k.min(m - k) as f64 * df * if k > m / 2 { -1.0 } else { 1.0 };
         let n_spatial = f / v;
-        let patch: f64 = (-10..=10)
-            .map(|j| (2.0 * std::f64::consts::PI * n_spatial * j as f64 * r / 40.0).cos())
+        let (per_r, half) = (
+            evsim_sim::world::ENVELOPE_SAMPLES_PER_RADIUS as f64,
+            evsim_sim::world::PATCH_SAMPLES as i32,
+        );
+        let patch: f64 = (-half..=half)
+            .map(|j| (2.0 * std::f64::consts::PI * n_spatial * j as f64 * r / per_r).cos())
             .sum::<f64>()
-            / 21.0;
+            / (2 * half + 1) as f64;
         let g = quarter_car_acceleration_gain(
             (m_s, m_u),
             (s.wheel_rate_n_per_m, s.bump_damping_n_s_per_m),
@@ -581,4 +585,42 @@ fn a_urdfs_prismatic_suspension_joints_are_its_struts() {
     let last = &x[x.len() - 1];
     assert!(last.iter().all(|dz| dz.abs() < 2e-3), "{last:?}");
     steady_roll_against_the_formulas(&model, false);
+}
+
+#[test]
+fn a_tilted_strut_is_preloaded_along_its_axis_and_sits_at_design_height() {
+    // Struts leaning 20° back at the top (a lean across, along the axle, is dropped).
+    let (sin, cos) = 0.35_f64.sin_cos();
+    let axis = format!("[{}, 0.3, {cos}]", -sin);
+    let overrides = [
+        format!("suspension.front.axis_cs={axis}"),
+        format!("suspension.rear.axis_cs={axis}"),
+    ];
+    let refs: Vec<&str> = overrides.iter().map(String::as_str).collect();
+    let model = load(
+        "models/four_wheel_ev.urdf",
+        "models/four_wheel_ev_sprung.toml",
+        &refs,
+    );
+    let g = model.gravity_mps2;
+    for (i, s) in model.suspension.iter().enumerate() {
+        let s = s.as_ref().unwrap_or_else(|| panic!("sprung"));
+        assert!(s.axis_cs.y.abs() < 1e-12, "{:?}", s.axis_cs);
+        let sprung_n = model.static_wheel_loads_n()[i] - model.unsprung_mass_kg(i) * g;
+        assert!((s.preload_n - sprung_n * cos).abs() < 1e-9);
+    }
+    let mut w = world(&model, 0.0);
+    let n = model.wheels.len();
+    let (actuation, mu) = (Actuation::zero(n), vec![0.9; n]);
+    let mut contacts = vec![WheelContact::default(); n];
+    for _ in 0..3000 {
+        w.step(&model, &actuation, &mu, &mut contacts);
+    }
+    for st in w.suspension_states() {
+        assert!(st.travel_m.abs() < 1e-3, "{st:?}");
+    }
+    let sum = model
+        .suspension_summary()
+        .unwrap_or_else(|| panic!("sprung"));
+    assert_eq!(sum.front.roll_centre_height_m, 0.0);
 }

@@ -123,10 +123,12 @@ pub(super) fn bump(ctx: &mut Ctx) -> Result<Value, AppError> {
         load_curves.push(curve(&format!("wheel {}", w.number), t, fz));
     }
     let after = t.partition_point(|x| *x < t_off);
-    let settled_at = az
-        .iter()
-        .rposition(|a| a.abs() > 0.1)
-        .map(|k| t[k.max(after)] - t_off);
+    // None when it never settles within the run.
+    let settled_at = match az.iter().rposition(|a| a.abs() > 0.1) {
+        Some(k) if k + 1 == az.len() => None,
+        Some(k) => Some(t[k.max(after)] - t_off),
+        None => Some(0.0),
+    };
     let decay = metrics::free_decay(&t[after..], &z[after..]);
     figure(
         ctx,
@@ -195,7 +197,18 @@ pub(super) fn rough_road(ctx: &mut Ctx) -> Result<Value, AppError> {
     } else {
         "correlated"
     };
-    let track = ctx.model.axle_geometry().front_track_m.max(0.1);
+    let axles = ctx.model.axle_geometry();
+    let track = axles.front_track_m.max(0.1);
+    // Both tracks at the front wheels': rear wheels on another track see a blend of the two
+    // profiles (less variance with independent tracks), which the result says.
+    let rear_track_note = (tracks == "independent"
+        && (axles.rear_track_m - axles.front_track_m).abs() > 0.01 * track)
+        .then(|| {
+            format!(
+                "the road's tracks are {track:.3} m apart (the front track); the rear wheels, {:.3} m apart, run between them on a blend of the two profiles",
+                axles.rear_track_m
+            )
+        });
     let (front_x, wheelbase) = front_axle_and_wheelbase(ctx);
     let start_x = front_x + run_up;
     let duration = (run_up + dist + wheelbase) / v;
@@ -275,6 +288,7 @@ pub(super) fn rough_road(ctx: &mut Ctx) -> Result<Value, AppError> {
         "unweighted_rms_mps2": unweighted,
         "measured_at": "the chassis body's centre of mass (the sprung body; no seat, no seat transmissibility)",
         "wheels": wheels,
+        "note": rear_track_note,
         "max_off_ground_share": wheels.iter().filter_map(|w| w["off_ground_share"].as_f64()).fold(0.0, f64::max),
     }))
 }

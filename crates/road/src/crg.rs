@@ -110,24 +110,46 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
             "line {du_line}: REFERENCE_LINE_INCREMENT = {du}: must be > 0"
         ));
     }
-    let (v_right, dv) = match (
-        key("LONG_SECTION_V_RIGHT"),
-        key("LONG_SECTION_V_LEFT"),
-        key("LONG_SECTION_V_INCREMENT"),
-    ) {
-        (Some((r, _)), Some((l, n)), _) => {
+    // The long sections' positions: from the right edge (or the left one) and the increment,
+    // or between the two edges, or centred on the reference line by the increment alone; keys
+    // that disagree are refused.
+    let span = (nv - 1) as f64;
+    let right = key("LONG_SECTION_V_RIGHT");
+    let left = key("LONG_SECTION_V_LEFT");
+    let increment = key("LONG_SECTION_V_INCREMENT");
+    if let Some((d, n)) = increment
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(format!(
+            "line {n}: LONG_SECTION_V_INCREMENT = {d}: must be > 0"
+        ));
+    }
+    let (v_right, dv) = match (right, left, increment) {
+        (Some((r, _)), Some((l, n)), inc) => {
             if !(l.is_finite() && r.is_finite() && l > r) {
-                return Err(format!("line {n}: LONG_SECTION_V_LEFT = {l} must exceed LONG_SECTION_V_RIGHT = {r}"));
+                return Err(format!(
+                    "line {n}: LONG_SECTION_V_LEFT = {l} must exceed LONG_SECTION_V_RIGHT = {r}"
+                ));
             }
-            (r, (l - r) / (nv - 1) as f64)
-        }
-        (_, _, Some((d, n))) => {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(format!("line {n}: LONG_SECTION_V_INCREMENT = {d}: must be > 0"));
+            let d = (l - r) / span;
+            if let Some((given, m)) = inc
+                && (given / d - 1.0).abs() > 1e-6
+            {
+                return Err(format!(
+                    "line {m}: LONG_SECTION_V_INCREMENT = {given} disagrees with the {nv} long sections from {r} to {l} m ({d} m apart)"
+                ));
             }
-            (-d * (nv - 1) as f64 / 2.0, d)
+            (r, d)
         }
-        _ => return Err("the long sections' positions are not given (LONG_SECTION_V_RIGHT and _LEFT, or _INCREMENT)".into()),
+        (Some((r, _)), None, Some((d, _))) => (r, d),
+        (None, Some((l, _)), Some((d, _))) => (l - d * span, d),
+        (None, None, Some((d, _))) => (-d * span / 2.0, d),
+        _ => {
+            return Err(
+                "the long sections' positions are not given (LONG_SECTION_V_RIGHT and _LEFT, or _INCREMENT)"
+                    .into(),
+            );
+        }
     };
     // The data: each cross section starts on a new record and wraps after `per_record` values.
     let records_per_row = nv.div_ceil(per_record);
@@ -155,9 +177,6 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
         for (n, record) in row {
             let chars: Vec<char> = record.chars().collect();
             for field in chars.chunks(width) {
-                if values.len() == nv {
-                    break;
-                }
                 let field: String = field.iter().collect();
                 let t = field.trim();
                 if t.is_empty() {
@@ -174,6 +193,11 @@ pub fn read_crg(text: &str) -> Result<HeightGrid, String> {
                     return Err(format!("line {n}: `{t}` is not finite"));
                 }
                 values.push(Some(v));
+            }
+            if values.len() > nv {
+                return Err(format!(
+                    "line {n}: more values in the cross section than the {nv} long sections declared"
+                ));
             }
         }
         let n = row[0].0;
@@ -234,6 +258,20 @@ mod tests {
     }
 
     #[test]
+    fn places_the_long_sections_from_the_right_edge_and_the_increment() {
+        let text = sample().replacen("LONG_SECTION_V_LEFT      = 1.50", "", 1);
+        let text = text.replacen(
+            "LONG_SECTION_V_RIGHT     =-1.50",
+            "LONG_SECTION_V_RIGHT     =-3.00",
+            1,
+        );
+        let g = read_crg(&text).unwrap_or_else(|e| panic!("{e}"));
+        // Seven sections 0.5 m apart from v = −3: the reference line's (4th) at v = −1.5.
+        assert!((g.height_m(1.0, -1.5) - 0.0111111).abs() < 1e-12);
+        assert_eq!(g.height_m(1.0, 0.0), 0.0);
+    }
+
+    #[test]
     fn refuses_what_it_cannot_read_with_the_line() {
         let text = sample();
         for (from, to, says) in [
@@ -249,6 +287,16 @@ mod tests {
                 "between two values",
             ),
             ("$$$$$$$$10", "$$$10", "$$$$"),
+            (
+                " 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000\n 0.0000000 0.0000000 0.0000000 0.0111111",
+                " 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000 0.0000000\n 0.0000000 0.0000000 0.0000000 0.0111111",
+                "more values",
+            ),
+            (
+                "LONG_SECTION_V_INCREMENT = 0.50",
+                "LONG_SECTION_V_INCREMENT = 0.40",
+                "disagrees",
+            ),
         ] {
             assert!(text.contains(from), "{from}");
             match read_crg(&text.replacen(from, to, 1)) {

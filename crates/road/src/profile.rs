@@ -275,7 +275,7 @@ impl Iso8608Config {
 }
 
 /// Most samples a generated profile or a heightfield may have.
-pub const MAX_PROFILE_SAMPLES: usize = 1 << 24;
+pub const MAX_PROFILE_SAMPLES: usize = 1 << 22;
 
 /// A 64-bit SplitMix generator (Steele, Lea and Flood 2014): reproducible phases from a seed.
 struct SplitMix64(u64);
@@ -523,6 +523,13 @@ impl RoadProfile {
         };
         let grid = match &config.heightfield {
             Some(h) => {
+                if !h.origin_m.iter().all(|v| v.is_finite()) {
+                    return Err(ProfileError::Field(FieldError::new(
+                        "road.heightfield.origin_m",
+                        format!("{:?}", h.origin_m),
+                        "must be finite",
+                    )));
+                }
                 let file = dir.join(&h.file);
                 let text = std::fs::read_to_string(&file).map_err(|e| ProfileError::File {
                     file: file.clone(),

@@ -15,14 +15,15 @@ use rapier3d_f64::prelude::*;
 use std::sync::Arc;
 
 /// Road heights per wheel radius along a wheel's heading, for its contact on a road profile.
-pub const ENVELOPE_SAMPLES_PER_RADIUS: usize = 40;
+pub const ENVELOPE_SAMPLES_PER_RADIUS: usize = 32;
 
-/// Samples each side of the wheel centre within which the disc's envelope is found (0.8 r).
+/// Samples each side of the wheel centre within which the disc's envelope is found (r: an
+/// obstacle as tall as the radius is touched where it first reaches the disc).
 const ENVELOPE_REACH_SAMPLES: usize = 32;
 
-/// Half the contact patch over which the road is averaged, in samples of r/40: 0.25 r (67 mm
+/// Half the contact patch over which the road is averaged, in samples of r/32: 0.25 r (67 mm
 /// for a 0.27 m wheel).
-pub const PATCH_SAMPLES: usize = 10;
+pub const PATCH_SAMPLES: usize = 8;
 
 /// Half the width over which the road's lateral slope under a wheel is measured, m.
 pub const LATERAL_SLOPE_HALF_WIDTH_M: f64 = 0.05;
@@ -1397,11 +1398,11 @@ impl VehicleWorld {
     /// On the plane alone, a ray cast from the centre down the wheel plane against the road box.
     /// With a [`RoadProfile`], an effective road under the tyre, then the rigid disc's envelope
     /// of it, in the vertical plane through the wheel's horizontal heading:
-    /// - the road height (plane plus profile) every r/40 along the heading, averaged over a
+    /// - the road height (plane plus profile) every r/32 along the heading, averaged over a
     ///   contact patch of ±[`PATCH_SAMPLES`] samples, 0.25 r (a moving average: the patch
     ///   filters out wavelengths shorter than about its length, as a tyre's footprint does;
     ///   a straight road is left as it is);
-    /// - within ±0.8 r of the centre, those heights joined by straight segments, and the point
+    /// - within ±r of the centre, those heights joined by straight segments, and the point
     ///   of that line nearest the centre: the wheel touches the road there, its normal is the
     ///   direction from there to the centre, tilted across by the road's lateral slope over
     ///   ±[`LATERAL_SLOPE_HALF_WIDTH_M`] (so the wheel bridges a crack narrower than its chord
@@ -1427,7 +1428,7 @@ impl VehicleWorld {
         let n = self.normal;
         let (gx, gy) = (-n.x / n.z, -n.y / n.z);
         let height = |x: f64, y: f64| gx * x + gy * y + road.height_m(x, y);
-        // Heights every r/40 over ±(0.8 r + patch), then their moving mean over the patch.
+        // Heights every r/32 over ±(r + patch), then their moving mean over the patch.
         let step = radius_m / ENVELOPE_SAMPLES_PER_RADIUS as f64;
         let (reach, patch) = (ENVELOPE_REACH_SAMPLES, PATCH_SAMPLES);
         let mut raw = [0.0; 2 * (ENVELOPE_REACH_SAMPLES + PATCH_SAMPLES) + 1];

@@ -484,12 +484,25 @@ impl VehicleModel {
                 let sprung_load_n = statics[i]
                     - self.unsprung_props(i, urdf.as_ref().map(|u| u.0)).mass_kg
                         * self.gravity_mps2;
-                self.suspension[i] = Some(sp.wheel(
-                    name,
-                    sprung_load_n,
-                    limits,
-                    urdf.map(|(_, axis, _)| (joint.clone(), axis)),
-                ));
+                let axis = match &urdf {
+                    Some((_, axis, _)) => (*axis, Some(joint.clone())),
+                    None => {
+                        // The given axis less its component along the axle.
+                        let w = &self.wheels[i];
+                        let axle = self.links[w.link].pose_cs.rotation * w.axle_ls.into_inner();
+                        let a = Vector3::from(sp.axis_cs);
+                        let a = a - axle * axle.dot(&a);
+                        if !(a.z.is_finite() && a.z >= STEER_AXIS_MIN_UP * a.norm()) {
+                            return Err(FieldError::new(
+                                format!("{at}.axis_cs"),
+                                format!("{:?}", sp.axis_cs),
+                                "less its component along the axle, the strut axis must be within 60° of the vertical",
+                            ));
+                        }
+                        (a, None)
+                    }
+                };
+                self.suspension[i] = Some(sp.wheel(name, sprung_load_n, limits, axis));
                 members.push(i);
             }
             let bar = match (sp.anti_roll_bar_n_m_per_rad, sp.anti_roll_bar_n_per_m) {
@@ -680,14 +693,24 @@ impl VehicleModel {
             let n = members.len().max(1) as f64;
             let mean = |f: &dyn Fn(usize) -> f64| members.iter().map(|&i| f(i)).sum::<f64>() / n;
             let y_mid = mean(&|i| self.wheels[i].centre_cs.y);
-            let spring = |i: usize| self.suspension[i].as_ref().map(|s| s.wheel_rate_n_per_m);
+            let spring = |i: usize| {
+                self.suspension[i]
+                    .as_ref()
+                    .map(|s| s.vertical_rate_n_per_m())
+            };
             let bars: f64 = self
                 .anti_roll_bars
                 .iter()
                 .filter(|b| members.contains(&b.wheels[0]))
                 .map(|b| {
                     let [a, c] = b.wheels;
+                    // Along the two struts: vertically, k a_z,a a_z,c.
+                    let tilt: f64 = [a, c]
+                        .iter()
+                        .map(|&i| self.suspension[i].as_ref().map_or(1.0, |s| s.axis_cs.z))
+                        .product();
                     b.rate_n_per_m
+                        * tilt
                         * (self.wheels[a].centre_cs.y - self.wheels[c].centre_cs.y).powi(2)
                 })
                 .sum();

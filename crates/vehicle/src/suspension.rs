@@ -40,7 +40,9 @@ pub struct SuspensionParams {
     #[serde(default)]
     pub kind: SuspensionKind,
     /// Strut axis in the chassis frame, pointing up (default `[0, 0, 1]`; normalised). Its
-    /// component along the axle is ignored (the strut turns with a steered wheel).
+    /// component along the wheel's axle is dropped (the strut is a free axis of the wheel's
+    /// spin joint, at right angles to it): a lean forward or back only. It turns with a
+    /// steered wheel.
     #[serde(default = "up")]
     pub axis_cs: [f64; 3],
     /// Spring rate at the spring, N/m (> 0); the wheel rate is this times `motion_ratio`².
@@ -212,15 +214,17 @@ impl SuspensionParams {
         self.spring_rate_n_per_m * self.motion_ratio.powi(2)
     }
 
-    /// The strut of one wheel: `statics_preload_n` its preload unless one is given, `limits`
-    /// its travel limits, `urdf_joint` the URDF joint that is its strut (with its axis in the
-    /// chassis frame, up) or None for one evsim adds along `axis_cs`.
+    /// The strut of one wheel along `axis_cs` (chassis frame, up: the URDF joint's, or this
+    /// group's less its component along the wheel's axle), `urdf_joint` the URDF joint that is
+    /// the strut (None: one evsim adds), `sprung_load_n` the sprung weight the wheel carries in
+    /// statics, `limits` its travel limits. The default preload is that weight's component
+    /// along the strut, (Z − m_u g) a_z: the slider carries the rest.
     pub fn wheel(
         &self,
         group: &str,
-        statics_preload_n: f64,
+        sprung_load_n: f64,
         (travel_min_m, travel_max_m): (f64, f64),
-        urdf_joint: Option<(String, Vector3<f64>)>,
+        (axis_cs, urdf_joint): (Vector3<f64>, Option<String>),
     ) -> WheelSuspension {
         let mr2 = self.motion_ratio.powi(2);
         // A table's rates are its slopes either side of 0 (for the figures of `evsim vehicle`);
@@ -242,15 +246,13 @@ impl SuspensionParams {
         };
         let mr = self.motion_ratio;
         let wheel_rate = self.wheel_rate_n_per_m();
-        let (a, urdf_joint) = match urdf_joint {
-            Some((name, axis)) => (axis, Some(name)),
-            None => (Vector3::from(self.axis_cs), None),
-        };
+        let axis_cs = axis_cs / axis_cs.norm();
+        let statics_preload_n = sprung_load_n * axis_cs.z;
         WheelSuspension {
             group: group.to_string(),
             kind: self.kind,
             urdf_joint,
-            axis_cs: a / a.norm(),
+            axis_cs,
             wheel_rate_n_per_m: wheel_rate,
             motion_ratio: self.motion_ratio,
             preload_n: self.preload_n.unwrap_or(statics_preload_n),
@@ -580,9 +582,15 @@ impl WheelSuspension {
             + k * (0.5 * over * over + over.powi(3) / (3.0 * STOP_PROGRESSION_M))
     }
 
-    /// Ride rate: the wheel rate in series with the tyre's radial stiffness, N/m.
+    /// The wheel rate seen vertically, k a_z² (a tilted strut is softer to a vertical load),
+    /// N/m.
+    pub fn vertical_rate_n_per_m(&self) -> f64 {
+        self.wheel_rate_n_per_m * self.axis_cs.z.powi(2)
+    }
+
+    /// Ride rate: the vertical wheel rate in series with the tyre's radial stiffness, N/m.
     pub fn ride_rate_n_per_m(&self, tyre_n_per_m: f64) -> f64 {
-        let k = self.wheel_rate_n_per_m;
+        let k = self.vertical_rate_n_per_m();
         k * tyre_n_per_m / (k + tyre_n_per_m)
     }
 }
@@ -659,7 +667,7 @@ mod tests {
 
     #[test]
     fn rates_are_referred_to_the_wheel_by_the_motion_ratio_squared() {
-        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), None);
+        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), (Vector3::z(), None));
         assert_eq!(s.wheel_rate_n_per_m, 10_000.0);
         assert_eq!(s.bump_damping_n_s_per_m, 500.0);
         assert_eq!(s.rebound_damping_n_s_per_m, 1_500.0);
@@ -674,7 +682,7 @@ mod tests {
 
     #[test]
     fn stops_are_progressive_and_their_energy_is_the_integral_of_their_force() {
-        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), None);
+        let s = params().wheel("front", 3_000.0, (-0.08, 0.06), (Vector3::z(), None));
         // 5 mm into the bump stop: k δ (1 + δ/10 mm) = 1e5 · 0.005 · 1.5.
         assert!((s.force(0.065, 0.0).stop_n - 750.0).abs() < 1e-9);
         assert!((s.force(-0.085, 0.0).stop_n + 750.0).abs() < 1e-9);
@@ -728,7 +736,7 @@ mod tests {
             [0.3, 600.0],
         ]);
         assert!(p.validate("front").is_ok());
-        let s = p.wheel("front", 3_000.0, (-0.08, 0.06), None);
+        let s = p.wheel("front", 3_000.0, (-0.08, 0.06), (Vector3::z(), None));
         // Motion ratio 0.5: a wheel rate of 0.1 m/s is 0.05 m/s at the damper, 200 N there,
         // 100 N at the wheel; 0.4 m/s is 0.2 m/s: 500 N, 250 at the wheel; beyond the table
         // (0.8 m/s: 0.4 at the damper) the last slope, 700 N, 350 at the wheel.
