@@ -66,35 +66,6 @@ fn free_response(model: &VehicleModel, seconds: f64) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Damped frequency (Hz) and damping ratio of a free decay `x` about its final value: from the
-/// times of its first `crossings` zero crossings and the ratio of its first two extremes.
-fn decay(x: &[f64], crossings: usize) -> (f64, f64) {
-    let tail = x.len() / 5;
-    let rest = x[x.len() - tail..].iter().sum::<f64>() / tail as f64;
-    let d: Vec<f64> = x.iter().map(|v| v - rest).collect();
-    let mut zeros = Vec::new();
-    for k in 1..d.len() {
-        if d[k - 1].signum() != d[k].signum() && d[k - 1] != 0.0 {
-            let frac = d[k - 1] / (d[k - 1] - d[k]);
-            zeros.push((k as f64 - 1.0 + frac) * DT_S);
-        }
-    }
-    assert!(zeros.len() > crossings, "{} zero crossings", zeros.len());
-    let half_period = (zeros[crossings] - zeros[0]) / crossings as f64;
-    // The extremes between successive crossings; the logarithmic decrement over a whole
-    // period (extremes of one sign: insensitive to an error in the final value), mean of the
-    // first two: e_{k+2}/e_k = exp(−2π ζ / √(1 − ζ²)).
-    let extreme = |k: usize| {
-        let (i, j) = ((zeros[k] / DT_S) as usize, (zeros[k + 1] / DT_S) as usize);
-        d[i..j]
-            .iter()
-            .fold(0.0_f64, |m, v| if v.abs() > m.abs() { *v } else { m })
-    };
-    let delta = ((extreme(0) / extreme(2)).ln() + (extreme(1) / extreme(3)).ln()) / 2.0;
-    let zeta = delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt();
-    (1.0 / (2.0 * half_period), zeta)
-}
-
 /// The quarter car's body mode: a sprung mass `m_s` on the wheel rate `k` and damper `c` over
 /// an unsprung mass `m_u` on the tyre (`k_t`, `c_t`), from the eigenvalues of its state matrix: (damped
 /// frequency Hz, natural frequency Hz, damping ratio).
@@ -166,7 +137,10 @@ fn a_corner_bounces_at_the_quarter_car_frequency_and_damping() {
         // With a dynamic index of 1 the rear would stay; it moves by about a tenth of the front,
         // through the tyres' longitudinal forces on the pitching body at rest.
         let rear: Vec<f64> = x.iter().map(|r| r[2]).collect();
-        let (hz, measured_zeta) = decay(&front, 3);
+        let t: Vec<f64> = (1..=front.len()).map(|k| k as f64 * DT_S).collect();
+        let d = evsim::maneuver::metrics::free_decay(&t, &front)
+            .unwrap_or_else(|| panic!("no free decay"));
+        let (hz, measured_zeta) = (d.frequency_hz, d.damping_ratio);
         let swing = |v: &[f64]| {
             v.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b))
                 - v.iter().fold(f64::INFINITY, |a, b| a.min(*b))

@@ -56,20 +56,11 @@ fn require_sprung(ctx: &Ctx) -> Result<(), AppError> {
     ))
 }
 
-/// Mean x of the front axle's wheel centres in the chassis frame (the chassis frame starts at
-/// the origin), and the wheelbase, m.
+/// The front axle's x in the chassis frame (the chassis frame starts at the origin), and the
+/// wheelbase, m.
 fn front_axle_and_wheelbase(ctx: &Ctx) -> (f64, f64) {
-    let front = ctx.model.front_wheels();
-    let xs: Vec<f64> = ctx
-        .model
-        .wheels
-        .iter()
-        .zip(&front)
-        .filter(|(_, f)| **f)
-        .map(|(w, _)| w.centre_cs.x)
-        .collect();
-    let x = xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    (x, ctx.wheelbase_m())
+    let g = ctx.model.axle_geometry();
+    (ctx.model.cog_cs().x + g.cog_to_front_axle_m, g.wheelbase_m)
 }
 
 /// A half-sine bump across the road at speed, the speed held by the PI: body vertical

@@ -417,32 +417,11 @@ impl HeightGrid {
 
     /// Reads a `x_m,y_m,z_m` CSV grid (see [`HeightfieldConfig::file`]). Errors name the line.
     pub fn from_csv(text: &str) -> Result<Self, String> {
-        let mut lines = text
-            .trim_start_matches('\u{feff}')
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty());
-        match lines.next() {
-            Some((_, l)) if l.replace(' ', "") == "x_m,y_m,z_m" => {}
-            Some((n, l)) => {
-                return Err(format!(
-                    "line {n}: header must be `x_m,y_m,z_m`, found `{l}`"
-                ));
-            }
-            None => return Err("the file is empty".into()),
-        }
-        let mut rows = Vec::new();
-        for (n, l) in lines {
-            let v: Vec<&str> = l.split(',').map(str::trim).collect();
-            let parsed: Vec<f64> = v.iter().filter_map(|s| s.parse::<f64>().ok()).collect();
-            if v.len() != 3 || parsed.len() != 3 || parsed.iter().any(|x| !x.is_finite()) {
-                return Err(format!(
-                    "line {n}: expected three finite numbers x_m,y_m,z_m: `{l}`"
-                ));
-            }
-            rows.push((n, parsed[0], parsed[1], parsed[2]));
-        }
+        let rows: Vec<(usize, f64, f64, f64)> =
+            crate::table::parse_rows(text, ["x_m", "y_m", "z_m"])?
+                .into_iter()
+                .map(|(n, [x, y, z])| (n, x, y, z))
+                .collect();
         let axis = |values: Vec<f64>, name: &str| -> Result<(f64, f64, usize), String> {
             let mut v = values;
             v.sort_by(f64::total_cmp);
@@ -465,9 +444,6 @@ impl HeightGrid {
             }
             Ok((first, d, n))
         };
-        if rows.is_empty() {
-            return Err("no rows after the header".into());
-        }
         let (x0, dx, nx) = axis(rows.iter().map(|r| r.1).collect(), "x_m")?;
         let (y0, dy, ny) = axis(rows.iter().map(|r| r.2).collect(), "y_m")?;
         if nx * ny > MAX_PROFILE_SAMPLES {

@@ -1,5 +1,6 @@
-//! Two-column numeric CSV files (`time_s,speed_mps` cycles, `time_s,steer_rad` steering,
-//! `x_m,y_m` points): one reader, so every such file accepts and rejects the same things.
+//! Numeric CSV files (`time_s,speed_mps` cycles, `time_s,steer_rad` steering, `x_m,y_m`
+//! points, `x_m,y_m,z_m` heightfields): one reader, so every such file accepts and rejects the
+//! same things.
 
 /// One data row: its line number in the file (1-based) and its two values.
 pub type Row = (usize, f64, f64);
@@ -7,8 +8,19 @@ pub type Row = (usize, f64, f64);
 /// Reads a CSV whose first non-blank line is exactly the header `a,b` (spaces around the
 /// names allowed; a UTF-8 byte-order mark skipped) followed by rows of two finite numbers;
 /// blank lines are ignored. Errors say ``line N: what: `row` ``.
-pub fn parse_pairs(text: &str, [a, b]: [&str; 2]) -> Result<Vec<Row>, String> {
-    let header = format!("{a},{b}");
+pub fn parse_pairs(text: &str, names: [&str; 2]) -> Result<Vec<Row>, String> {
+    Ok(parse_rows(text, names)?
+        .into_iter()
+        .map(|(n, [x, y])| (n, x, y))
+        .collect())
+}
+
+/// As [`parse_pairs`] for `N` columns named `names`: each row's line number and values.
+pub fn parse_rows<const N: usize>(
+    text: &str,
+    names: [&str; N],
+) -> Result<Vec<(usize, [f64; N])>, String> {
+    let header = names.join(",");
     let mut lines = text
         .trim_start_matches('\u{feff}')
         .lines()
@@ -24,20 +36,28 @@ pub fn parse_pairs(text: &str, [a, b]: [&str; 2]) -> Result<Vec<Row>, String> {
             ));
         }
     }
-    let rows: Vec<Row> = lines
+    let count = match N {
+        2 => "two".to_string(),
+        3 => "three".to_string(),
+        n => n.to_string(),
+    };
+    let rows: Vec<(usize, [f64; N])> = lines
         .map(|(n, row)| {
             let fields: Vec<&str> = row.split(',').map(str::trim).collect();
-            let [x, y] = fields.as_slice() else {
+            if fields.len() != N {
                 return Err(format!(
-                    "line {n}: expected two fields {header}, found {}: `{row}`",
+                    "line {n}: expected {count} fields {header}, found {}: `{row}`",
                     fields.len()
                 ));
-            };
-            let number = |text: &str, name: &str| match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(format!("line {n}: {name} is not a finite number: `{row}`")),
-            };
-            Ok((n, number(x, a)?, number(y, b)?))
+            }
+            let mut values = [0.0; N];
+            for ((v, text), name) in values.iter_mut().zip(&fields).zip(names) {
+                *v = match text.parse::<f64>() {
+                    Ok(v) if v.is_finite() => v,
+                    _ => return Err(format!("line {n}: {name} is not a finite number: `{row}`")),
+                };
+            }
+            Ok((n, values))
         })
         .collect::<Result<_, _>>()?;
     if rows.is_empty() {

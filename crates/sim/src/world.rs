@@ -572,6 +572,9 @@ pub struct VehicleWorld {
     struts: Vec<Option<Strut>>,
     /// What each wheel's suspension did in the last step.
     suspension: Vec<SuspensionState>,
+    /// Each strut's axis and point (the wheel centre) in the world in the last step, the line
+    /// its force acts on.
+    strut_lines: Vec<(Vector, Vector)>,
     /// Energy the dampers have dissipated, J.
     damper_energy_j: f64,
     /// What lies on the road plane (None: the plane alone, found by a ray cast).
@@ -852,6 +855,7 @@ impl VehicleWorld {
             normal: surface.normal(),
             struts,
             suspension: vec![SuspensionState::default(); model.wheels.len()],
+            strut_lines: vec![(Vector::ZERO, Vector::ZERO); model.wheels.len()],
             damper_energy_j: 0.0,
             road: None,
         };
@@ -1228,10 +1232,8 @@ impl VehicleWorld {
         if self.struts.iter().all(Option::is_none) {
             return;
         }
-        let mut lines = Vec::with_capacity(self.struts.len());
         for (i, strut) in self.struts.iter().enumerate() {
             let (Some(strut), Some(s)) = (strut, &model.suspension[i]) else {
-                lines.push(None);
                 continue;
             };
             let (travel_m, rate_mps, axis, point) = self.strut_motion(*strut);
@@ -1241,7 +1243,7 @@ impl VehicleWorld {
                 force: s.force(travel_m, rate_mps),
                 bar_n: 0.0,
             };
-            lines.push(Some((self.joints[strut.joint], axis, point)));
+            self.strut_lines[i] = (axis, point);
         }
         for bar in &model.anti_roll_bars {
             let [a, b] = bar.wheels;
@@ -1249,11 +1251,12 @@ impl VehicleWorld {
             self.suspension[a].bar_n = f;
             self.suspension[b].bar_n = -f;
         }
-        for (i, line) in lines.into_iter().enumerate() {
-            let Some((joint, axis, point)) = line else {
+        for i in 0..self.struts.len() {
+            let Some(strut) = self.struts[i] else {
                 continue;
             };
-            let state = self.suspension[i];
+            let joint = self.joints[strut.joint];
+            let ((axis, point), state) = (self.strut_lines[i], self.suspension[i]);
             let force = axis * state.total_n();
             self.add_force_at(joint.child_body, -force, point);
             self.add_force_at(joint.parent_body, force, point);
@@ -1677,6 +1680,11 @@ fn equilibrium_pose(model: &VehicleModel) -> Isometry3<f64> {
 /// Wheel loads after the vehicle has settled at rest on a flat road with friction `mu`:
 /// the mean Z_i over the last quarter of `seconds` of simulation with zero torque, N.
 pub fn settled_wheel_loads_n(model: &VehicleModel, dt_s: f64, seconds: f64, mu: f64) -> Vec<f64> {
+    settle(model, dt_s, seconds, mu).0
+}
+
+/// [`settled_wheel_loads_n`] and the settled scene.
+fn settle(model: &VehicleModel, dt_s: f64, seconds: f64, mu: f64) -> (Vec<f64>, VehicleWorld) {
     let n = model.wheels.len();
     let mut world = VehicleWorld::new(model, dt_s, PhysicsSettings::default(), 0.0);
     let actuation = Actuation::zero(n);
@@ -1694,20 +1702,22 @@ pub fn settled_wheel_loads_n(model: &VehicleModel, dt_s: f64, seconds: f64, mu: 
         }
     }
     let count = (steps - averaged_from) as f64;
-    sum.into_iter().map(|s| s / count).collect()
+    (sum.into_iter().map(|s| s / count).collect(), world)
 }
 
 /// Largest difference between a settled wheel load and its static one, as a share of the mean
 /// static load, for [`check_stands`].
 const MAX_SETTLED_LOAD_DEVIATION: f64 = 0.25;
 
-/// Whether the vehicle stands on its wheels: settled at rest on a flat road (1 s at 1 ms),
+/// Whether the vehicle stands on its wheels: settled at rest on a flat road (1 s at 1 ms; 2 s when sprung),
 /// every wheel load within 25 % of the mean static load of its statics value. A vehicle whose
 /// wheels sink through the road (tyres too soft for the weight), whose body rests on the
 /// ground or whose wheels carry no load fails with the two sets of loads.
 pub fn check_stands(model: &VehicleModel) -> Result<(), String> {
     let statics = model.static_wheel_loads_n();
-    let settled = settled_wheel_loads_n(model, 0.001, 1.0, 0.8);
+    // A sprung body (about 1.3 Hz, damping ratio 0.3) needs 2 s to come to rest on its springs.
+    let seconds = if model.is_sprung() { 2.0 } else { 1.0 };
+    let (settled, world) = settle(model, 0.001, seconds, 0.8);
     let mean = statics.iter().sum::<f64>() / statics.len().max(1) as f64;
     // Written so that a NaN anywhere fails.
     let stands = statics
@@ -1715,7 +1725,7 @@ pub fn check_stands(model: &VehicleModel) -> Result<(), String> {
         .zip(&settled)
         .all(|(a, b)| (a - b).abs() <= MAX_SETTLED_LOAD_DEVIATION * mean);
     if stands {
-        return check_off_the_stops(model);
+        return check_off_the_stops(model, &world);
     }
     let fmt = |z: &[f64]| {
         z.iter()
@@ -1730,19 +1740,9 @@ pub fn check_stands(model: &VehicleModel) -> Result<(), String> {
     ))
 }
 
-/// A sprung vehicle at rest must not sit on its bump or rebound stops: settled for 2 s at
-/// 1 ms on a flat road, every strut's travel within its limits.
-fn check_off_the_stops(model: &VehicleModel) -> Result<(), String> {
-    if !model.is_sprung() {
-        return Ok(());
-    }
-    let n = model.wheels.len();
-    let mut world = VehicleWorld::new(model, 0.001, PhysicsSettings::default(), 0.0);
-    let (actuation, mus) = (Actuation::zero(n), vec![0.8; n]);
-    let mut contacts = vec![WheelContact::default(); n];
-    for _ in 0..2000 {
-        world.step(model, &actuation, &mus, &mut contacts);
-    }
+/// A sprung vehicle at rest must not sit on its bump or rebound stops: in `world`, settled at
+/// rest on a flat road, every strut's travel within its limits.
+fn check_off_the_stops(model: &VehicleModel, world: &VehicleWorld) -> Result<(), String> {
     for (i, (s, st)) in model.suspension.iter().zip(&world.suspension).enumerate() {
         let Some(s) = s else { continue };
         if !(st.travel_m > s.travel_min_m && st.travel_m < s.travel_max_m) {
