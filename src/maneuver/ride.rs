@@ -250,17 +250,19 @@ pub(super) fn rough_road(ctx: &mut Ctx) -> Result<Value, AppError> {
         }));
     }
     let psd = evsim_road::spectrum::welch_psd(&az[a..=b], RIDE_LOG_EVERY_S, 1024);
+    let shown = b.min(a + (3.0 / RIDE_LOG_EVERY_S) as usize);
     let (f, p): (Vec<f64>, Vec<f64>) = psd.into_iter().filter(|(f, _)| *f <= 30.0).unzip();
     figure(
         ctx,
         2,
         &format!("ISO 8608 class {class} road at {v:.1} m/s ({tracks} tracks)"),
         vec![
+            // The first 3 s on the road: at 500 Hz, a longer trace is a solid block.
             panel(
-                "body vertical acceleration",
+                "body vertical acceleration (the first 3 s on the road)",
                 "time [s]",
                 "a_z [m/s²]",
-                vec![curve("az_body", &t[a..=b], &az[a..=b])],
+                vec![curve("az_body", &t[a..=shown], &az[a..=shown])],
             ),
             panel(
                 "its power spectral density",
